@@ -12,6 +12,7 @@ from lftid.benchmarks.uav_study import (
     METHODS,
     PAPER_TABLE4,
     StudySettings,
+    _slug,
     classify,
     run_study,
 )
@@ -34,15 +35,18 @@ def test_the_report_folder(study):
     assert figures <= names
     for fig in ("fig4_linear_damping.png", "fig5_pitch_rate.png", "fig6_aileron_rotation.png",
                 "fig7_data.png", "fig8_data_aileron.png", "table2_sensitivity.png",
-                "map_plain.png", f"map_{res['aids']['best'].lower()}.png",
-                "maps_aids_coarse.png", "fig9_history_correct.png",
+                "map_plain.png", f"map_{_slug(res['aids']['best'])}.png",
+                "maps_aids_coarse.png", "known_x0_map_plain.png",
+                f"known_x0_map_{_slug(res['known_x0']['aids']['best'])}.png",
+                "known_x0_maps_aids_coarse.png", "fig9_history_correct.png",
                 "fig10_history_other.png"):
         assert fig in figures, fig
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (out / "report.md").read_text()
     for fig in figures:
         assert f"({fig})" in report, f"{fig} is not shown in report.md"
-    for heading in ("Table 2", "Table 3", "Table 4", "Globalization aids", "conclusions"):
+    for heading in ("Table 2", "Table 3", "Table 4", "Globalization aids",
+                    "initial state known", "conclusions"):
         assert heading in report
     # results.json is strict JSON (no NaN) and is what run_study returned.
     doc = json.loads((out / "results.json").read_text(),
@@ -135,6 +139,26 @@ def test_classification_is_consistent_with_the_cost(study):
             assert lo <= r["cost"] <= hi
             assert not math.isclose(r["cost"], j_star, rel_tol=1e-3)
     assert "truth" in seen and "diverged" in seen
+
+
+def test_with_the_initial_state_known_the_correct_solution_is_the_truth(study):
+    _, res = study
+    known = res["known_x0"]
+    truth = res["model"]["truth"]
+    # found by Kogan from the truth, compared here with the parameters that made the data
+    assert known["correct_solution"] == pytest.approx(truth, rel=1e-6)
+    runs = known["runs"]
+    assert {r["grid"] for r in runs} == {"known_x0:line", "known_x0:map"}
+    rtol = res["settings"]["truth_rtol"]
+    for r in runs:
+        if r["outcome"] == "truth":
+            assert all(abs(r["params"][k] - v) <= rtol * abs(v) for k, v in truth.items())
+            assert r["cost"] < 1e-6 * res["data"]["mean_square"]
+    # the paper's protocol keeps its own runs
+    assert not any(r["grid"].startswith("known_x0:") for r in res["runs"])
+    target = known["aids"]["target"]
+    assert set(target["per_method"]) == set(METHODS)
+    assert target["met"] == any(v["met"] for v in target["per_method"].values())
 
 
 def test_classify():

@@ -14,6 +14,7 @@ AIDS = {
     "measured start": {"start": "measured"},
     "blended start": {"start": Blend(0.5)},
     "continuation": {"continuation": Continuation()},
+    "capped continuation": {"continuation": Continuation((0.1, 0.3, 1.0), max_steps=3)},
 }
 
 
@@ -87,11 +88,24 @@ def test_segments_report_their_phase_and_end_continuous(long_record):
     assert len(res.x0) == 1  # the polish leaves one continuous trajectory per record
 
 
+def test_continuation_caps_the_steps_of_the_windows_before_the_last(long_record):
+    model, data = long_record
+    res = solve(model, data, {"k": 3.5, "be": 0.6}, tol=1e-9,
+                continuation=Continuation((0.2, 0.5, 1.0), max_steps=2))
+    note = next(w for w in res.warnings if w.startswith("continuation"))
+    steps = [int(s.split(" in ")[1].split()[0]) for s in note.split(": ", 1)[1].split("; ")]
+    assert len(steps) == 3 and steps[0] <= 2 and steps[1] <= 2
+    assert res.converged and steps[2] > 2  # the whole record keeps the estimation's limit
+    assert res.n_steps == sum(steps)
+
+
 def test_invalid_aid_settings_are_rejected():
     with pytest.raises(ValueError, match="shrink must be in"):
         Backtracking(shrink=1.5)
     with pytest.raises(ValueError, match="end at 1"):
         Continuation((0.5, 0.8))
+    with pytest.raises(ValueError, match="max_steps"):
+        Continuation(max_steps=0)
     model = cubic_damper()
     t = np.linspace(0, 1, 11)
     data = simulate(model, CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, Record(t, 0 * t)).to_record()

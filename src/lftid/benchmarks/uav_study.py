@@ -75,6 +75,7 @@ from .generic_uav import GenericUAV, generic_uav
 
 __all__ = [
     "AIDS",
+    "FINE_CONTINUATION",
     "METHODS",
     "PAPER_MEAN_SQUARE",
     "PAPER_TABLE2",
@@ -89,6 +90,11 @@ __all__ = [
 METHODS: tuple[str, ...] = ("ql2", "tangent-hyperbolas", "kogan")
 _SHORT = {"ql2": "QL2", "tangent-hyperbolas": "TH", "kogan": "Kogan"}
 
+#: Windows of the "fine continuation" aid, fractions of the 0.05 s record.
+#: A window before the last only has to bring the guesses near the next
+#: window's solution: 20 steps at most.
+FINE_CONTINUATION = Continuation((0.1, 0.2, 0.35, 0.5, 0.75, 1.0), max_steps=20)
+
 #: Globalization aids (issue 9) as keyword arguments of :func:`lftid.estimate`.
 AIDS: dict[str, Callable[[], dict[str, Any]]] = {
     "plain": dict,
@@ -100,6 +106,11 @@ AIDS: dict[str, Callable[[], dict[str, Any]]] = {
     "backtracking+LM+bounds": lambda: {"damping": True, "levenberg_marquardt": True,
                                        "bounds": {"be": (1e-3, 60.0)}},
     "continuation": lambda: {"continuation": Continuation()},
+    # a first window of 5 ms: the phase error that wrong stiffnesses th build up
+    # in the 36 Hz flutter modes stays under a quarter cycle there even at 3x th
+    "fine continuation+backtracking+LM+bounds": lambda: {
+        "continuation": FINE_CONTINUATION, "damping": True, "levenberg_marquardt": True,
+        "bounds": {"be": (1e-3, 60.0)}},
     "segments(4)": lambda: {"segments": 4},
 }
 
@@ -188,6 +199,10 @@ class StudySettings:
         Every aid runs on every ``aid_map_stride``-th point of each map axis
         (the coarse map); the plain procedures and the best aid on all of
         them.
+    known_x0 : bool
+        Also compare the aids with the data's initial state given (none
+        estimated): the protocol where the truth is the least-squares
+        solution, on which issue 9's target is judged besides IC set 3.
     max_steps, tol : int, float
         Of every estimation (the paper's stopping rule: ``tol = 1e-3``).
     truth_rtol : float
@@ -206,8 +221,10 @@ class StudySettings:
     map_th: tuple[float, float] = (0.3, 3.0)
     map_be: tuple[float, float] = (0.3, 5.0)
     aids: tuple[str, ...] = ("backtracking", "LM", "backtracking+LM", "backtracking+LM+bounds",
-                             "continuation", "segments(4)")
+                             "continuation", "fine continuation+backtracking+LM+bounds",
+                             "segments(4)")
     aid_map_stride: int = 2
+    known_x0: bool = True
     max_steps: int = 50
     tol: float = 1e-3
     truth_rtol: float = 1e-2
@@ -290,6 +307,7 @@ class _Outcome:
     wall_time: float
     other: str = ""
     same_as_plain: bool | None = None
+    plain_outcome: str = ""
 
     def cell(self, mark_letters: bool) -> str:
         """Table text: steps, steps with ``*`` (elsewhere), or a letter for the status."""
@@ -376,9 +394,10 @@ class _Study:
         return {"th1": th * t["th1"], "th2": th * t["th2"], "be": be * t["be"]}
 
     def options(self, states: Sequence[str], method: str, aid: str = "plain",
-                **extra: Any) -> dict[str, Any]:
+                x0: np.ndarray | None = None, **extra: Any) -> dict[str, Any]:
         s = self.settings
-        opts = dict(x0=np.zeros(self.uav.lft.n_states), estimate_x0=list(states),
+        x0 = np.zeros(self.uav.lft.n_states) if x0 is None else x0
+        opts = dict(x0=x0, estimate_x0=list(states),
                     method=method, max_steps=s.max_steps, tol=s.tol)
         opts.update(AIDS[aid]())
         opts.update(extra)
@@ -437,8 +456,12 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     stage("data", lambda: _data(st))
     sets = stage("table2", lambda: _table2(st))
     correct = stage("table3", lambda: _table3(st, sets))
+    paper = _Protocol("", tuple(sets["3"]), None, correct,
+                      "IC set 3 from x0 = 0: the paper's protocol")
     with _cluster(workers, st.notes) as scheduler:
-        outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, sets["3"], correct))
+        outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, paper))
+        if s.known_x0:
+            stage("aids_known_x0", lambda: _sweeps(st, scheduler, _known_x0_protocol(st)))
     stage("histories", lambda: _histories(st, sets["3"], correct, outcomes))
     stage("verdict", lambda: _verdict(st, outcomes))
     st.timings["total"] = round(time.perf_counter() - t_start, 3)
@@ -762,50 +785,98 @@ def _table3(st: _Study, sets: dict[str, list[str]]) -> dict[str, dict[str, float
 # -- Table 4 and the maps ------------------------------------------------------------------
 
 
-def _sweeps(st: _Study, scheduler: Any, states: list[str],
-            correct: dict[str, float]) -> list[_Outcome]:
+def _known_x0_protocol(st: _Study) -> _Protocol:
+    """The data's initial state given and none estimated: the truth is the least squares."""
+    ref = st.estimate(st.truth, [], "kogan", tol=1e-8, max_steps=100, x0=st.x0_true)
+    correct = {k: float(v) for k, v in ref.params.items()}
+    paper_set3 = st.results.get("table3", {}).get("sets", {}).get("3", {}).get("J/N")
+    text = ("Initial state known: the data's x0 = 0.02 x(0.01) given and no initial state "
+            "estimated. On these data IC set 3 has solutions that fit better than the one "
+            "near the truth (section 5), so no descent method can be asked to prefer the "
+            "truth there; with x0 known the truth is the least-squares solution (Kogan "
+            f"from the truth: {ref.status}, J/N = {ref.cost:.3g}"
+            + (f", against {paper_set3:.3g} for set 3" if paper_set3 is not None else "")
+            + "), and the aids' reach is measured against it.")
+    return _Protocol("known_x0:", (), np.asarray(st.x0_true, dtype=float), correct, text)
+
+
+@dataclass(frozen=True)
+class _Protocol:
+    """How a set of sweeps treats the initial state, and where its results go.
+
+    The paper's protocol (IC set 3 from x0 = 0) has the empty ``prefix``;
+    another one prefixes its grid names (``"known_x0:map"``) so that its
+    runs never mix with the paper's in the tables.
+    """
+
+    prefix: str
+    states: tuple[str, ...]
+    x0: np.ndarray | None
+    correct: dict[str, float]
+    description: str
+
+    @property
+    def paper(self) -> bool:
+        return self.prefix == ""
+
+    def grid(self, name: str) -> str:
+        return self.prefix + name
+
+
+def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
     s = st.settings
-    m, rec = st.uav.lft, st.record
+    m, rec, g = st.uav.lft, st.record, protocol.grid
     grids: list[tuple[str, str, str, float, float]] = []
     for method in METHODS:
-        grids.append(("truth", "plain", method, 1.0, 1.0))
+        if protocol.paper:
+            grids.append(("truth", "plain", method, 1.0, 1.0))
         for aid in ("plain", *s.aids):
-            grids += [("line", aid, method, s.th_factor, b) for b in s.be_line]
-        if s.th_extra is not None:
+            grids += [(g("line"), aid, method, s.th_factor, b) for b in s.be_line]
+        if s.th_extra is not None and protocol.paper:
             grids += [("line_extra", "plain", method, s.th_extra, b) for b in s.be_line]
-        grids += [("map", "plain", method, float(a), float(b)) for a in s.map_th_factors
+        grids += [(g("map"), "plain", method, float(a), float(b)) for a in s.map_th_factors
                   for b in s.map_be_factors]
-        grids += [("map", aid, method, float(a), float(b)) for aid in s.aids
+        grids += [(g("map"), aid, method, float(a), float(b)) for aid in s.aids
                   for a in s.map_th_factors for b in s.map_be_factors if s.on_coarse_map(a, b)]
 
     def tasks_for(specs: Sequence[tuple[str, str, str, float, float]]) -> list[SweepTask]:
         return [SweepTask.from_objects(
             m, rec, st.guess(th, be),
             label={"grid": grid, "aid": aid, "method": method, "th": th, "be": be},
-            **st.options(states, method, aid)) for grid, aid, method, th, be in specs]
+            **st.options(protocol.states, method, aid, x0=protocol.x0))
+            for grid, aid, method, th, be in specs]
 
     def run(specs: Sequence[tuple[str, str, str, float, float]]) -> list[_Outcome]:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
             res = sweep(tasks_for(specs), scheduler=scheduler)
-        return [_outcome(r, correct, s.truth_rtol) for r in res.runs]
+        return [_outcome(r, protocol.correct, s.truth_rtol) for r in res.runs]
 
-    st.say(f"\nSweeps: {len(grids)} estimations on Dask ...")
+    st.say(f"\nSweeps ({protocol.description.split(':')[0]}): {len(grids)} estimations on "
+           "Dask ...")
     outcomes = run(grids)
-    best = _best_aid(outcomes, s)
+    best = _best_aid(outcomes, s, protocol.prefix)
     if best is not None:
-        extra = [("map", best, method, float(a), float(b)) for method in METHODS
+        extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
                  for a in s.map_th_factors for b in s.map_be_factors
                  if not s.on_coarse_map(a, b)]
         st.say(f"best aid (be line and coarse map): {best}; the rest of its maps: "
                f"{len(extra)} estimations ...")
         outcomes += run(extra)
-    _mark_other_solutions(st, outcomes)
+    others = _mark_other_solutions(st, outcomes)
     _mark_same_as_plain(outcomes)
-    _table4(st, outcomes, correct)
-    _aid_table(st, outcomes, best)
-    _maps(st, outcomes, best)
-    st.results["runs"] = [asdict(o) for o in outcomes]
+    if protocol.paper:
+        st.results["other_solutions"] = others
+        _table4(st, outcomes, protocol.correct)
+        st.results["aids"] = _aid_table(st, outcomes, best, protocol)
+        st.results["maps"] = _maps(st, outcomes, best, protocol)
+        st.results["runs"] = [asdict(o) for o in outcomes]
+    else:
+        st.results["known_x0"] = {
+            "description": protocol.description, "correct_solution": protocol.correct,
+            "other_solutions": others, "aids": _aid_table(st, outcomes, best, protocol),
+            "maps": _maps(st, outcomes, best, protocol),
+            "runs": [asdict(o) for o in outcomes]}
     return outcomes
 
 
@@ -827,7 +898,7 @@ def _score(outs: Sequence[_Outcome]) -> tuple[float, float]:
     return (len(hit) / max(len(outs), 1), -sims)
 
 
-def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings) -> str | None:
+def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings, prefix: str = "") -> str | None:
     """The aid with the largest share of starts reaching the truth, be line and coarse map.
 
     Ties go to the fewer re-simulations of the runs that reached it.
@@ -835,13 +906,17 @@ def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings) -> str | None:
     if not s.aids:
         return None
     scores = {a: _score([o for o in outcomes if o.aid == a and (
-        o.grid == "line" or (o.grid == "map" and s.on_coarse_map(o.th, o.be)))])
+        o.grid == prefix + "line" or (o.grid == prefix + "map"
+                                      and s.on_coarse_map(o.th, o.be)))])
         for a in s.aids}
     return max(s.aids, key=lambda a: scores[a])
 
 
-def _mark_other_solutions(st: _Study, outcomes: Sequence[_Outcome]) -> None:
-    """Group the converged-elsewhere runs by their solution: letters a, b, ..."""
+def _mark_other_solutions(st: _Study, outcomes: Sequence[_Outcome]) -> list[dict[str, Any]]:
+    """Group the converged-elsewhere runs by their solution: letters a, b, ...
+
+    Returns the solutions, most often reached first.
+    """
     names = list(st.uav.lft.parameter_names)
     groups: list[dict[str, Any]] = []
     for o in outcomes:
@@ -865,7 +940,7 @@ def _mark_other_solutions(st: _Study, outcomes: Sequence[_Outcome]) -> None:
                        "n_runs": len(gr["runs"]),
                        "J/N_range": [min(o.cost for o in gr["runs"]),
                                      max(o.cost for o in gr["runs"])]})
-    st.results["other_solutions"] = listed
+    return listed
 
 
 def _letters(k: int) -> str:
@@ -882,7 +957,10 @@ def _mark_same_as_plain(outcomes: Sequence[_Outcome]) -> None:
     plain = {(o.grid, o.method, o.th, o.be): o for o in outcomes if o.aid == "plain"}
     for o in outcomes:
         p = plain.get((o.grid, o.method, o.th, o.be))
-        if o.aid == "plain" or p is None or p.outcome == "diverged":
+        if o.aid == "plain" or p is None:
+            continue
+        o.plain_outcome = p.outcome
+        if p.outcome == "diverged":
             continue
         o.same_as_plain = o.outcome != "diverged" and all(
             abs(o.params[k] - v) <= 1e-2 * abs(v) for k, v in p.params.items())
@@ -992,6 +1070,7 @@ def _line_map(outcomes: Sequence[_Outcome], grid: str, be: Sequence[float],
 def _stats(outs: Sequence[_Outcome]) -> dict[str, Any]:
     hit = [o for o in outs if o.outcome == "truth"]
     same = [o.same_as_plain for o in outs if o.same_as_plain is not None]
+    kept = [o.outcome == "truth" for o in outs if o.plain_outcome == "truth"]
     return {"n": len(outs), "truth": len(hit),
             "elsewhere": sum(o.outcome == "elsewhere" for o in outs),
             "fraction_truth": len(hit) / len(outs) if outs else float("nan"),
@@ -1000,11 +1079,12 @@ def _stats(outs: Sequence[_Outcome]) -> dict[str, Any]:
             if hit else float("nan"),
             "mean_wall_time": float(np.mean([o.wall_time for o in outs])) if outs
             else float("nan"),
-            "same_as_plain": [sum(same), len(same)]}
+            "same_as_plain": [sum(same), len(same)], "truth_kept": [sum(kept), len(kept)]}
 
 
-def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None) -> None:
-    s = st.settings
+def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
+               protocol: _Protocol) -> dict[str, Any]:
+    s, g = st.settings, protocol.grid
     rows, data = [], []
     n_coarse = len(s.map_th_factors[::s.aid_map_stride])
     coarse = f"map {n_coarse}x{n_coarse}"
@@ -1014,8 +1094,9 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None) -> No
         for aid in aids:
             for mt in METHODS:
                 outs = [o for o in outcomes if o.aid == aid and o.method == mt and (
-                    o.grid == grid or (o.grid == "map" and grid == full) or (
-                        o.grid == "map" and grid == coarse and s.on_coarse_map(o.th, o.be)))]
+                    o.grid == g(grid) or (o.grid == g("map") and grid == full) or (
+                        o.grid == g("map") and grid == coarse
+                        and s.on_coarse_map(o.th, o.be)))]
                 if not outs:
                     continue
                 d = _stats(outs)
@@ -1023,47 +1104,59 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None) -> No
                 data.append(d)
                 sp = f"{d['same_as_plain'][0]}/{d['same_as_plain'][1]}" \
                     if d["same_as_plain"][1] else "-"
+                kp = f"{d['truth_kept'][0]}/{d['truth_kept'][1]}" \
+                    if d["truth_kept"][1] else "-"
                 rows.append([grid, aid, _SHORT[mt], f"{d['truth']}/{d['n']}",
                              f"{d['fraction_truth']:.2f}", str(d["elsewhere"]),
-                             _num(d["median_steps"]), _num(d["median_simulations"]), sp,
+                             _num(d["median_steps"]), _num(d["median_simulations"]), sp, kp,
                              f"{d['mean_wall_time']:.2f}"])
     measured = observed_states(st.uav.lft, st.uav.lft.parameter_vector(st.truth),
                                st.uav.lft.n_inputs)
-    target = _target(st, outcomes, best)
-    st.results["aids"] = {"rows": data, "best": best, "target": target,
-                          "grids": {"line": "line", "coarse_map": coarse, "map": full},
-                          "measured_start_applicable": bool(measured)}
+    target = _target(st, outcomes, best, protocol.prefix)
+    result = {"rows": data, "best": best, "target": target,
+              "grids": {"line": "line", "coarse_map": coarse, "map": full},
+              "measured_start_applicable": bool(measured)}
     text = _md_table(["grid", "aid", "method", "to truth", "fraction", "elsewhere",
-                      "median steps", "median re-sims", "same as plain", "s/run"], rows)
-    st.md += ["## 6. Globalization aids (issue 9)", "",
+                      "median steps", "median re-sims", "same as plain", "truth kept",
+                      "s/run"], rows)
+    head = (["## 6. Globalization aids (issue 9)", ""] if protocol.paper else
+            ["## 8. Globalization aids with the initial state known (issue 9's target)", "",
+             protocol.description, ""])
+    st.md += [*head,
               f"`line`: th = {s.th_factor:g} th_true, be0 from {min(s.be_line):g}x to "
               f"{max(s.be_line):g}x the truth ({len(s.be_line)} guesses); `{full}`: the "
-              f"grid of section 7; `{coarse}`: "
+              f"grid of section 7{'' if protocol.paper else ' (below)'}; `{coarse}`: "
               + ("its points" if s.aid_map_stride == 1 else
                  f"one point in {s.aid_map_stride} along each of its axes")
               + ", where every aid runs. Median steps and "
               "re-simulations over the runs that reached the truth; \"same as plain\": of the "
               "starts where the plain procedure converged, those where the aided run reached "
-              "the same solution. Best aid (largest share reaching the truth on the line and "
+              "the same solution; \"truth kept\": of the starts where the plain procedure "
+              "reached the truth, those where the aided run reached it too. Best aid "
+              "(largest share reaching the truth on the line and "
               f"the coarse map together, then fewer re-simulations): **{best}**." +
               ("" if measured else " `start=\"measured\"` does not apply: the pitch rate is "
                "not one of the model's states."), "", text, "",
               target["text"], ""]
-    st.say("\nGlobalization aids\n" + text + "\n" + target["text"])
-    name = _coarse_maps_figure(st, outcomes)
+    st.say(f"\nGlobalization aids ({protocol.description.split(':')[0]})\n" + text + "\n"
+           + target["text"])
+    name = _coarse_maps_figure(st, outcomes, protocol.prefix)
     st.md += ["Every aid on the coarse map (same colours as section 7):", "",
               f"![aids on the coarse map]({name})", ""]
+    return result
 
 
-def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None) -> dict[str, Any]:
+def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
+            prefix: str = "") -> dict[str, Any]:
     """Issue 9's target: the truth from every guess of the paper's grid and 90 % of the map."""
     s = st.settings
     if best is None:
         return {"text": "No aid was run.", "met": None}
     res, parts = {}, []
     for mt in METHODS:
-        line = [o for o in _line(outcomes, "line", best, mt, s.be_paper) if o]
-        grid = [o for o in outcomes if o.grid == "map" and o.aid == best and o.method == mt]
+        line = [o for o in _line(outcomes, prefix + "line", best, mt, s.be_paper) if o]
+        grid = [o for o in outcomes if o.grid == prefix + "map" and o.aid == best
+                and o.method == mt]
         n_line = sum(o.outcome == "truth" for o in line)
         frac = sum(o.outcome == "truth" for o in grid) / len(grid) if grid else float("nan")
         res[mt] = {"paper_grid": [n_line, len(line)], "map_fraction": frac,
@@ -1114,7 +1207,7 @@ def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
             "steps": [[None if not np.isfinite(v) else int(v) for v in r] for r in steps]}
 
 
-def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome]) -> str:
+def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = "") -> str:
     """Every aid (columns) and method (rows) on the coarse map."""
     s = st.settings
     k = s.aid_map_stride
@@ -1124,8 +1217,8 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome]) -> str:
     axes = np.atleast_2d(fig.subplots(len(METHODS), len(aids), sharex=True, sharey=True))
     for a, mt in enumerate(METHODS):
         for b, aid in enumerate(aids):
-            outs = [o for o in outcomes if o.grid == "map" and o.aid == aid and o.method == mt
-                    and s.on_coarse_map(o.th, o.be)]
+            outs = [o for o in outcomes if o.grid == prefix + "map" and o.aid == aid
+                    and o.method == mt and s.on_coarse_map(o.th, o.be)]
             n = sum(o.outcome == "truth" for o in outs)
             _map_panel(axes[a, b], st, outs, ths, bes, f"{_SHORT[mt]}, {aid}: {n}/{len(outs)}",
                        numbers=False)
@@ -1133,37 +1226,45 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome]) -> str:
         axes[a, 0].set_ylabel("be guess [N m s^3]")
     for b in range(len(aids)):
         axes[-1, b].set_xlabel("th guess / th_true")
-    return st.figure(fig, "maps_aids_coarse.png")
+    return st.figure(fig, f"{_slug(prefix)}{'_' if prefix else ''}maps_aids_coarse.png")
 
 
-def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None) -> None:
+def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
+          protocol: _Protocol) -> dict[str, Any]:
     s = st.settings
     ths, bes = s.map_th_factors, s.map_be_factors
-    st.results["maps"] = {"th_factors": ths.tolist(), "be_factors": bes.tolist(),
-                          "axes": "code[i][j]: be factor i, th factor j; 2 truth, "
-                                  "1 elsewhere, 0 diverged"}
-    md = ["## 7. Maps of the convergence region", "",
-          f"Guesses: th1 and th2 scaled by one factor ({s.map_th[0]:g}x-{s.map_th[1]:g}x) "
-          f"against be ({s.map_be[0]:g}x-{s.map_be[1]:g}x the truth), both log-spaced, "
-          f"{s.map_size} x {s.map_size}; IC set 3, x0 = 0. Green: converged to the correct "
-          "solution (darker: more steps, the number in the cell); orange: converged elsewhere; "
-          "grey: diverged. +: the truth; x: the paper's guess (1.5 th_true, 2 be_true).", ""]
+    result: dict[str, Any] = {"th_factors": ths.tolist(), "be_factors": bes.tolist(),
+                              "axes": "code[i][j]: be factor i, th factor j; 2 truth, "
+                                      "1 elsewhere, 0 diverged"}
+    legend = (f"Guesses: th1 and th2 scaled by one factor ({s.map_th[0]:g}x-{s.map_th[1]:g}x) "
+              f"against be ({s.map_be[0]:g}x-{s.map_be[1]:g}x the truth), both log-spaced, "
+              f"{s.map_size} x {s.map_size}; {protocol.description.split(':')[0]}. Green: "
+              "converged to the correct solution (darker: more steps, the number in the "
+              "cell); orange: converged elsewhere; grey: diverged. +: the truth; x: the "
+              "paper's guess (1.5 th_true, 2 be_true).")
+    md = (["## 7. Maps of the convergence region", "", legend, ""] if protocol.paper else
+          ["Maps with the initial state known, without and with the best aid:", "", legend,
+           ""])
     for aid in ("plain",) + ((best,) if best else ()):
         fig = Figure(figsize=(12.0, 4.2), layout="constrained")
         axes = fig.subplots(1, len(METHODS), sharey=True)
         store = {}
         for ax, mt in zip(axes, METHODS, strict=True):
-            outs = [o for o in outcomes if o.grid == "map" and o.aid == aid and o.method == mt]
+            outs = [o for o in outcomes if o.grid == protocol.grid("map") and o.aid == aid
+                    and o.method == mt]
             d = _stats(outs)
             store[mt] = _map_panel(ax, st, outs, ths, bes,
                                    f"{_SHORT[mt]} ({aid}): {d['truth']}/{d['n']} to the truth",
                                    numbers=s.map_size <= 16)
             ax.set_xlabel("th guess / th_true")
         axes[0].set_ylabel("be guess [N m s^3]")
-        name = st.figure(fig, f"map_{_slug(aid)}.png")
-        st.results["maps"][aid] = store
+        fig.suptitle(protocol.description.split(":")[0], fontsize="medium")
+        name = st.figure(fig, f"{_slug(protocol.prefix)}{'_' if protocol.prefix else ''}"
+                              f"map_{_slug(aid)}.png")
+        result[aid] = store
         md += [f"![map {aid}]({name})", ""]
     st.md += md
+    return result
 
 
 def _slug(name: str) -> str:
@@ -1189,7 +1290,7 @@ def _histories(st: _Study, states: list[str], correct: dict[str, float],
                  if len(v) == len(METHODS) and all(x == "truth" for x in v.values())]
     n_else = {k: sum(x == "elsewhere" for x in v.values()) for k, v in starts.items()}
     most = max(n_else.values(), default=0)
-    md = ["## 8. Iteration histories (the paper's Figs. 9-10)", ""]
+    md = ["## 9. Iteration histories (the paper's Figs. 9-10)", ""]
     picks = []
     if all_truth:
         picks.append(("fig9_history_correct.png", min(all_truth, key=distance),
@@ -1368,7 +1469,7 @@ def _verdict(st: _Study, outcomes: Sequence[_Outcome]) -> None:
                  + " ".join(sentences) + f" Overall: {summary}.")
     verdict["paragraph"] = paragraph
     st.results["verdict"] = verdict
-    st.md += ["## 9. The paper's conclusions, tested", "", paragraph, ""]
+    st.md += ["## 10. The paper's conclusions, tested", "", paragraph, ""]
     st.say("\n" + paragraph)
 
 

@@ -217,7 +217,11 @@ def _with_continuation(model, recs: list[Record], guess, x0, cont: Continuation,
     g, x0g, prev, notes = guess, x0, None, []
     for frac in cont.fractions:
         part = recs if frac == 1.0 else [_window(r, frac) for r in recs]
-        res = estimate(model, part, g, x0=x0g, **args)
+        limit = args["max_steps"]
+        window_args = args
+        if frac < 1.0 and cont.max_steps is not None and isinstance(limit, (int, np.integer)):
+            window_args = dict(args, max_steps=min(int(cont.max_steps), int(limit)))
+        res = estimate(model, part, g, x0=x0g, **window_args)
         notes.append(f"{frac:g}: {res.status} in {res.n_steps} steps")
         if frac < 1.0 and res.converged:
             g, x0g = res.params, [v.copy() for v in res.x0]

@@ -134,15 +134,31 @@ class Blend:
 
 @dataclass(frozen=True)
 class Continuation:
-    """Fit growing windows of each record: the given fractions of its duration."""
+    """Fit growing windows of each record: the given fractions of its duration.
+
+    Parameters
+    ----------
+    fractions : tuple of float
+        Window lengths as fractions of each record's duration, increasing,
+        the last 1 (the whole record).
+    max_steps : int, optional
+        Most steps in each window before the last, which gets the
+        estimation's ``max_steps``. A window only has to bring the guesses
+        near the next one's solution; default: the estimation's own limit.
+    """
 
     fractions: tuple[float, ...] = (0.25, 0.5, 1.0)
+    max_steps: int | None = None
 
     def __post_init__(self):
         f = tuple(float(v) for v in self.fractions)
         if not f or any(not 0 < v <= 1 for v in f) or list(f) != sorted(f) or f[-1] != 1.0:
             raise ValueError("Continuation.fractions must increase within (0, 1] and end at 1.")
         object.__setattr__(self, "fractions", f)
+        if self.max_steps is not None and (int(self.max_steps) != self.max_steps
+                                           or self.max_steps < 1):
+            raise ValueError("Continuation.max_steps must be a positive integer or None, got "
+                             f"{self.max_steps!r}.")
 
 
 def observed_states(model, w: np.ndarray, n_inputs: int) -> dict[int, int]:
