@@ -12,7 +12,11 @@ from lftid.benchmarks.uav_study import (
     METHODS,
     PAPER_TABLE4,
     StudySettings,
+    _adaptive_check,
+    _build,
+    _data,
     _slug,
+    _Study,
     classify,
     run_study,
 )
@@ -159,6 +163,23 @@ def test_with_the_initial_state_known_the_correct_solution_is_the_truth(study):
     target = known["aids"]["target"]
     assert set(target["per_method"]) == set(METHODS)
     assert target["met"] == any(v["met"] for v in target["per_method"].values())
+
+
+def test_ic_set_3_has_a_solution_that_fits_better_than_the_one_near_the_truth(study, tmp_path):
+    """The README's reason why issue 9's target is judged with x0 known (adaptive solver)."""
+    _, res = study
+    st = _Study(tmp_path, StudySettings.quick(), quiet=True)
+    _build(st)
+    _data(st)
+    st.results["ic_sets"] = res["ic_sets"]
+    truth = res["model"]["truth"]
+    # near the mode-swapped point the full demo's runs reach (th about 0.92, 0.53 th_true)
+    start = {"id": "a", "params": {"th1": 0.92 * truth["th1"], "th2": 0.53 * truth["th2"],
+                                   "be": 8.0}}
+    check = _adaptive_check(st, res["table4"]["correct_solution"], start)
+    assert check["correct"] == pytest.approx(res["table3"]["sets"]["3"]["J/N"], rel=1e-3)
+    assert check["other_params"]["th2"] == pytest.approx(0.53 * truth["th2"], rel=0.05)
+    assert check["other"] < 0.2 * check["correct"]
 
 
 def test_classify():

@@ -1026,12 +1026,17 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
                          [[o["id"], f"{o['params']['th1']:.5g}", f"{o['params']['th2']:.5g}",
                            f"{o['params']['be']:.5g}", f"{o['J/N']:.4e}", str(o["n_runs"])]
                           for o in others[:12]]), ""]
-        lower = [o["id"] for o in others if o["J/N"] < st.results["table3"]["sets"]["3"]["J/N"]]
+        lower = [o for o in others if o["J/N"] < st.results["table3"]["sets"]["3"]["J/N"]]
         if lower:
-            md += [f"Solution(s) {', '.join(lower)} fit the data better (lower J/N) than the "
-                   "correct solution: with set 3's initial states, the minimum near the truth "
-                   "is not the lowest one on these data (the paper's other solution had a J/N "
-                   "13 times larger than its correct one).", ""]
+            check = _adaptive_check(st, correct, min(lower, key=lambda o: o["J/N"]))
+            st.results["lower_solution_check"] = check
+            md += [f"Solution(s) {', '.join(o['id'] for o in lower)} fit the data better "
+                   "(lower J/N) than the correct solution: with set 3's initial states, the "
+                   "minimum near the truth is not the lowest one on these data (the paper's "
+                   "other solution had a J/N 13 times larger than its correct one). "
+                   f"Re-simulated with DOP853 (rtol 1e-11) from its own initial states, "
+                   f"solution {check['id']} has J/N = {check['other']:.4e} against "
+                   f"{check['correct']:.4e} for the correct solution.", ""]
         if len(others) > 12:
             md += [f"... and {len(others) - 12} more (results.json).", ""]
     else:
@@ -1047,6 +1052,24 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
                         for o in _line(outcomes, "truth", "plain", mt, [1.0]) if o},
         "correct_solution": correct}
     st.md += md
+
+
+def _adaptive_check(st: _Study, correct: Mapping[str, float],
+                    other: Mapping[str, Any]) -> dict[str, Any]:
+    """Mean-square residuals of two set-3 solutions, re-simulated by an adaptive solver.
+
+    So that "fits better" is not an artefact of the estimator's fixed grid:
+    each solution is refined once more (Kogan, tight tolerance) for its
+    initial states, then simulated by DOP853.
+    """
+    states = st.results["ic_sets"]["3"]
+    out: dict[str, Any] = {"id": other["id"]}
+    for key, params in (("correct", correct), ("other", other["params"])):
+        est = st.estimate(params, states, "kogan", tol=1e-10, max_steps=30)
+        sim = simulate(st.uav.lft, est.params, est.x0[0], st.record, rtol=1e-11, atol=1e-14)
+        out[key] = float(np.mean((sim.y[:, 0] - st.record.y[:, 0]) ** 2))
+        out[key + "_params"] = dict(est.params)
+    return out
 
 
 def _line_map(outcomes: Sequence[_Outcome], grid: str, be: Sequence[float],
