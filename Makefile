@@ -22,6 +22,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
+	# the UAV basin maps and the aid comparison of issue 9 (the demo's study)
+	$(BIN)/lftid demo --out benchmarks/out/uav_study
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info

@@ -460,6 +460,20 @@ def test_aid_options_may_be_given_as_tables(tmp_path):
     assert any("multiple shooting: 3 segments" in w for w in est.warnings)
 
 
+def test_continuation_is_given_as_a_table_with_its_step_cap(tmp_path):
+    from lftid.config import load_config
+
+    text = (EXAMPLES / "cubic_damper.toml").read_text().replace(
+        "max_steps = 100", "max_steps = 100\n"
+                           "continuation = { fractions = [0.3, 1.0], max_steps = 2 }")
+    path = tmp_path / "cont.toml"
+    path.write_text(text)
+    est = load_config(path).build().estimate()
+    note = next(w for w in est.warnings if w.startswith("continuation"))
+    first = note.split(": ", 1)[1].split("; ")[0]
+    assert first.startswith("0.3: ") and int(first.split(" in ")[1].split()[0]) <= 2
+
+
 def test_bad_aid_table_names_the_key(tmp_path):
     from lftid.config import ConfigError, load_config
 
