@@ -1205,10 +1205,12 @@ def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
         j = int(np.argmin(np.abs(np.log(ths / o.th))))
         code[i, j] = {"truth": 2, "elsewhere": 1}.get(o.outcome, 0)
         steps[i, j] = o.steps if o.outcome == "truth" else np.nan
-    ax.pcolormesh(ths, bes * be_true, code, shading="nearest", vmin=0, vmax=2,
+    # cell edges halfway in log space: the guesses are log-spaced
+    xe, ye = _log_edges(ths), _log_edges(bes * be_true)
+    ax.pcolormesh(xe, ye, code, shading="flat", vmin=0, vmax=2,
                   cmap=ListedColormap(["0.82", "#f5a742", "#3a9d4a"]))
     if np.isfinite(steps).any():
-        ax.pcolormesh(ths, bes * be_true, np.ma.masked_invalid(steps), shading="nearest",
+        ax.pcolormesh(xe, ye, np.ma.masked_invalid(steps), shading="flat",
                       cmap="Greens", alpha=0.55, vmin=0, vmax=np.nanmax(steps) * 1.3)
         if numbers:
             for i, j in zip(*np.nonzero(np.isfinite(steps)), strict=True):
@@ -1230,6 +1232,15 @@ def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
             "steps": [[None if not np.isfinite(v) else int(v) for v in r] for r in steps]}
 
 
+def _log_edges(centres: np.ndarray) -> np.ndarray:
+    """Edges of cells centred (in log space) on increasing positive ``centres``."""
+    c = np.log(np.asarray(centres, dtype=float))
+    if c.size == 1:
+        return np.exp(c + np.array([-0.5, 0.5]))
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.exp(np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]]))
+
+
 def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = "") -> str:
     """Every aid (columns) and method (rows) on the coarse map."""
     s = st.settings
@@ -1243,8 +1254,8 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = 
             outs = [o for o in outcomes if o.grid == prefix + "map" and o.aid == aid
                     and o.method == mt and s.on_coarse_map(o.th, o.be)]
             n = sum(o.outcome == "truth" for o in outs)
-            _map_panel(axes[a, b], st, outs, ths, bes, f"{_SHORT[mt]}, {aid}: {n}/{len(outs)}",
-                       numbers=False)
+            _map_panel(axes[a, b], st, outs, ths, bes,
+                       f"{_SHORT[mt]}, {_wrap(aid)}: {n}/{len(outs)}", numbers=False)
             axes[a, b].title.set_fontsize("small")
         axes[a, 0].set_ylabel("be guess [N m s^3]")
     for b in range(len(aids)):
@@ -1277,17 +1288,29 @@ def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                     and o.method == mt]
             d = _stats(outs)
             store[mt] = _map_panel(ax, st, outs, ths, bes,
-                                   f"{_SHORT[mt]} ({aid}): {d['truth']}/{d['n']} to the truth",
+                                   f"{_SHORT[mt]}: {d['truth']}/{d['n']} to the truth",
                                    numbers=s.map_size <= 16)
             ax.set_xlabel("th guess / th_true")
         axes[0].set_ylabel("be guess [N m s^3]")
-        fig.suptitle(protocol.description.split(":")[0], fontsize="medium")
+        fig.suptitle(f"{protocol.description.split(':')[0]}; {aid}", fontsize="medium")
         name = st.figure(fig, f"{_slug(protocol.prefix)}{'_' if protocol.prefix else ''}"
                               f"map_{_slug(aid)}.png")
         result[aid] = store
         md += [f"![map {aid}]({name})", ""]
     st.md += md
     return result
+
+
+def _wrap(name: str, width: int = 22) -> str:
+    """An aid's name broken at its ``+`` into lines of about ``width`` characters."""
+    lines = [""]
+    for part in name.split("+"):
+        if lines[-1] and len(lines[-1]) + len(part) + 1 > width:
+            lines[-1] += "+"
+            lines.append(part)
+        else:
+            lines[-1] += ("+" if lines[-1] else "") + part
+    return "\n".join(lines)
 
 
 def _slug(name: str) -> str:
