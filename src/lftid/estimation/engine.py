@@ -35,6 +35,7 @@ from .procedures import QL2, Procedure
 from .result import Estimate, StepRecord, x0_label
 from .selection import choose_initial_states
 from .sensitivity import StepSensitivity, step_sensitivity
+from .starting import StartFailed, starting_trajectories
 
 __all__ = ["Problem", "RecordProblem", "Stopping", "run"]
 
@@ -393,8 +394,6 @@ def run(problem: Problem, guess: dict[str, float], options: dict,
 
 
 def _run(problem: Problem, guess: dict[str, float], options: dict, start: object) -> Estimate:
-    from .starting import starting_trajectories
-
     model = problem.model
     proc = problem.procedure
     st = problem.stopping
@@ -413,7 +412,15 @@ def _run(problem: Problem, guess: dict[str, float], options: dict, start: object
     # descends follows the plain procedure's path.
     lam = 0.0
     try:
-        cost_initial, note = starting_trajectories(problem, w, start)
+        try:
+            fitted, note = starting_trajectories(problem, w, start)
+        except StartFailed as exc:
+            raise _Stop("failed", str(exc)) from None
+        if an.ml:
+            _set_ml_weights(problem, [rp.y - f for rp, f in zip(problem.records, fitted,
+                                                                 strict=True)])
+        cost_initial = sum(_weighted_cost(rp, f) for rp, f in
+                           zip(problem.records, fitted, strict=True)) / problem.n_samples
         if note:
             warnings.append(note)
         # divergence is judged against the larger of the start's cost and the

@@ -16,13 +16,30 @@ import numpy as np
 from ..simulate import integrate_fixed
 from .globalization import Blend, observed_states
 
-__all__ = ["starting_trajectories"]
+__all__ = ["StartFailed", "starting_trajectories"]
 
 
-def starting_trajectories(problem, w: np.ndarray, start: object) -> tuple[float, str]:
-    """Set each record's first trajectory; returns ``(J/N at the start, note)``."""
-    from .engine import _set_ml_weights, _Stop, _weighted_cost
+class StartFailed(RuntimeError):
+    """The simulation at the guesses failed and nothing may stand in for it."""
 
+
+def starting_trajectories(problem, w: np.ndarray, start: object
+                          ) -> tuple[list[np.ndarray], str]:
+    """Set each record's first trajectory (``rp.x``).
+
+    Returns
+    -------
+    fitted : list of ndarray
+        Each record's model outputs at its samples along that trajectory.
+    note : str
+        What the start did besides simulating (empty if nothing).
+
+    Raises
+    ------
+    StartFailed
+        The simulation failed and neither measured states nor segment
+        continuity can replace it.
+    """
     model = problem.model
     if start == "simulation":
         beta = 0.0
@@ -43,7 +60,7 @@ def starting_trajectories(problem, w: np.ndarray, start: object) -> tuple[float,
         x_nodes, x_mids, ok, msg = integrate_fixed(model, w, rp.x0, rp.grid, rp.ev)
         problem.n_simulations += 1
         if not ok and not tolerant:
-            raise _Stop("failed", f"record {rp.record.name!r}: {msg}")
+            raise StartFailed(f"record {rp.record.name!r}: {msg}")
         if not ok:
             # The simulation diverged. A quasi-linearization iterate need not be
             # a simulation: hold the last finite state from the failure on.
@@ -64,11 +81,7 @@ def starting_trajectories(problem, w: np.ndarray, start: object) -> tuple[float,
         names = ", ".join(model.state_names[j] for j in observed.values())
         note = (note + "; " if note else "") + f"first trajectory of {names} from the " \
             f"measurements (weight {beta:g})"
-    if problem.analysis.ml:
-        _set_ml_weights(problem, [rp.y - f for rp, f in zip(problem.records, fitted,
-                                                             strict=True)])
-    cost = sum(_weighted_cost(rp, f) for rp, f in zip(problem.records, fitted, strict=True))
-    return cost / problem.n_samples, note
+    return fitted, note
 
 
 def _hold_last_finite(x_nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
