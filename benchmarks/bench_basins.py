@@ -38,11 +38,17 @@ AIDS = {
     "measured start": {"start": "measured"},
     "blend(0.5)": {"start": Blend(0.5)},
     "continuation": {"continuation": Continuation()},
+    # the best combination on the generic UAV (lftid demo, x0 known)
+    "fine cont.+bt+LM": {"continuation": Continuation((0.1, 0.2, 0.35, 0.5, 0.75, 1.0),
+                                                      max_steps=20),
+                         "damping": True, "levenberg_marquardt": True},
 }
 METHODS = ("ql2", "tangent-hyperbolas", "kogan")
 
 
-def main(n: int = 15, out: Path = Path("benchmarks/out")) -> None:
+def main(n: int = 15, out: Path = Path("benchmarks/out"),
+         only: list[str] | None = None) -> None:
+    aids = {k: v for k, v in AIDS.items() if not only or k in only}
     model = cubic_damper()
     t = np.linspace(0, 30, 301)
     data = simulate(model, CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0,
@@ -57,7 +63,7 @@ def main(n: int = 15, out: Path = Path("benchmarks/out")) -> None:
     print(f"{'method':<20}{'aid':<18}{'to truth':>9}{'steps':>7}{'sims':>6}{'time [s]':>10}")
     maps = {}
     for method in METHODS:
-        for aid, kw in AIDS.items():
+        for aid, kw in aids.items():
             hit = np.zeros((n, n), dtype=bool)
             steps, sims = [], []
             t0 = time.perf_counter()
@@ -78,10 +84,10 @@ def main(n: int = 15, out: Path = Path("benchmarks/out")) -> None:
                   f"{np.median(sims) if sims else float('nan'):>6.0f}"
                   f"{time.perf_counter() - t0:>10.1f}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(len(METHODS), len(AIDS), figsize=(2.2 * len(AIDS), 6.6),
-                             sharex=True, sharey=True)
+    fig, axes = plt.subplots(len(METHODS), len(aids), figsize=(2.2 * len(aids) + 1, 6.6),
+                             sharex=True, sharey=True, squeeze=False)
     for a, method in enumerate(METHODS):
-        for b, aid in enumerate(AIDS):
+        for b, aid in enumerate(aids):
             ax = axes[a, b]
             ax.pcolormesh(scale, scale, maps[method, aid], cmap="Greens", vmin=0, vmax=1.2,
                           shading="nearest")
@@ -103,5 +109,7 @@ def main(n: int = 15, out: Path = Path("benchmarks/out")) -> None:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=15)
+    ap.add_argument("--only", nargs="*", choices=list(AIDS), default=None,
+                    help="run these aids only (default: all)")
     args = ap.parse_args()
-    main(args.n)
+    main(args.n, only=args.only)
