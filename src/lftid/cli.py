@@ -184,6 +184,7 @@ def cli() -> None:
              epilog="""\b
 Examples:
   lftid demo                          the whole study (a few minutes), report in out/demo
+  lftid demo --resume                 continue an interrupted study, nothing run twice
   lftid demo --quick --out out/quick  a much smaller version (under a minute)
   lftid demo --cubic --json           the small cubic-damping example""")
 @click.option("--quick", is_flag=True,
@@ -192,10 +193,12 @@ Examples:
               help="Identify the small cubic-damping oscillator instead of the UAV study.")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
               help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: no Dask.")
+@click.option("--resume", is_flag=True,
+              help="Continue an interrupted study in OUT: finished estimations are read back.")
 @_options("out/demo")
 @_guard
-def demo(quick: bool, cubic: bool, workers: int | None, out: Path | None, as_json: bool,
-         quiet: bool, progress: bool | None) -> int:
+def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
+         as_json: bool, quiet: bool, progress: bool | None) -> int:
     """Reproduce the paper's numerical study (section VI) on the generic UAV.
 
     Responses, data, Tables 2-4, convergence maps with and without the
@@ -217,7 +220,8 @@ def demo(quick: bool, cubic: bool, workers: int | None, out: Path | None, as_jso
                    "converged": converged,
                    "results": {m: _estimate_brief(d) for m, d in payload.items()}})
         return EXIT_OK if converged else EXIT_NOT_CONVERGED
-    res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers)
+    res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers,
+                   resume=resume)
     truth = res["table4"]["truth_start"]
     converged = bool(truth) and all(v == "truth" for v in truth.values())
     io.say(f"\nreport: {folder / 'report.md'}; results: {folder / 'results.json'}")

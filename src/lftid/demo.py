@@ -32,7 +32,7 @@ DEFAULT_REPORT = "lftid-report"
 
 
 def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick: bool = False,
-             workers: int | None = None) -> dict[str, Any]:
+             workers: int | None = None, resume: bool = False) -> dict[str, Any]:
     """The paper's numerical study (section VI) on the generic UAV.
 
     Parameters
@@ -46,6 +46,9 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
         A much smaller study, for tests (well under a minute).
     workers : int, optional
         Dask workers of the sweeps (default two processes; 0: no Dask).
+    resume : bool
+        Continue an interrupted study in ``out``: its finished estimations
+        are read back, not run again.
 
     Returns
     -------
@@ -55,7 +58,7 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
     from .benchmarks.uav_study import run_study
 
     return run_study(DEFAULT_REPORT if out is None else out, quick=quick, quiet=quiet,
-                     workers=workers)
+                     workers=workers, resume=resume)
 
 
 def run_cubic_demo(out: str | os.PathLike | None = None, quiet: bool = False) -> dict:

@@ -255,3 +255,18 @@ max_steps = 20
     assert doc["n_reused"] == len(before) and doc["n_ran"] == 16 - len(before)
     after = snapshot(out)
     assert len(after) == 16 and all(after[k] == before[k] for k in before)
+
+
+def test_kept_environment_undoes_what_a_cluster_start_sets(monkeypatch):
+    import os
+
+    from lftid.analysis.sweep import kept_environment
+
+    monkeypatch.setenv("LFTID_TEST_KEPT", "before")
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with kept_environment():
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"  # what a Dask LocalCluster leaves behind
+        os.environ["LFTID_TEST_KEPT"] = "changed"
+        del os.environ["LFTID_TEST_KEPT"]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ
+    assert os.environ["LFTID_TEST_KEPT"] == "before"

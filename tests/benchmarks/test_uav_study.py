@@ -182,6 +182,50 @@ def test_ic_set_3_has_a_solution_that_fits_better_than_the_one_near_the_truth(st
     assert check["other"] < 0.2 * check["correct"]
 
 
+def test_a_killed_demo_resumes_without_repeating_finished_runs(study, tmp_path):
+    """SIGKILL `lftid demo --quick` during its first sweep, then resume in-process."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "lftid"
+    if not exe.exists() or os.name != "posix":
+        pytest.skip("needs the installed console script on a POSIX system")
+    out = tmp_path / "demo"
+    proc = subprocess.Popen([str(exe), "demo", "--quick", "--workers", "0", "--quiet",
+                             "--out", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    runs = out / "sweeps" / "paper_grids" / "runs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(runs.glob("*.json"))) >= 10:
+            break
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.skip("the demo finished before it could be interrupted")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    finished = len(list(runs.glob("*.json")))
+    assert finished >= 10 and not (out / "results.json").exists()
+
+    res = run_study(out, quick=True, quiet=True, workers=0, resume=True)
+    assert res["runs_read_back"] == finished
+    assert not (out / "sweeps").exists()  # a finished study keeps results.json only
+
+    def key(r):
+        return (r["grid"], r["aid"], r["method"], r["th"], r["be"], r["status"],
+                r["outcome"], r["steps"])
+
+    fresh = study[1]
+    assert [key(r) for r in res["runs"]] == [key(r) for r in fresh["runs"]]
+    assert [key(r) for r in res["known_x0"]["runs"]] == \
+        [key(r) for r in fresh["known_x0"]["runs"]]
+    assert res["table4"] == fresh["table4"]
+
+
 def test_classify():
     correct = {"a": 1.0, "b": -2.0}
     assert classify({"converged": True, "estimate": {"params": {"a": 1.001, "b": -2.0}}},

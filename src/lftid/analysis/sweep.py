@@ -65,6 +65,7 @@ __all__ = [
     "SweepResult",
     "SweepTask",
     "guess_grid",
+    "kept_environment",
     "run_task",
     "sweep",
     "tasks_from_config",
@@ -587,6 +588,28 @@ def _is_serial(scheduler: Any) -> bool:
 
 
 @contextlib.contextmanager
+def kept_environment() -> Iterator[None]:
+    """Give ``os.environ`` back as it was when the block ends.
+
+    Starting a Dask ``LocalCluster`` sets ``OMP_NUM_THREADS``,
+    ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` to 1 in this process's
+    environment for its workers, and leaves them set; a subprocess started
+    later would then run BLAS on one thread, whose last bits differ from
+    this process's (enough to change a data fingerprint). Start clusters in
+    this block.
+    """
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        for k in set(os.environ) - set(saved):
+            del os.environ[k]
+        for k, v in saved.items():
+            if os.environ.get(k) != v:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
 def _client(scheduler: Any, workers: int | None, processes: bool,
             timeout: float) -> Iterator[Any]:
     from distributed import Client, LocalCluster
@@ -605,7 +628,9 @@ def _client(scheduler: Any, workers: int | None, processes: bool,
             kw.update(n_workers=n, threads_per_worker=1)
         else:
             kw.update(n_workers=1, threads_per_worker=n)
-        with LocalCluster(**kw) as cluster, Client(cluster) as client:
+        with kept_environment():
+            cluster = LocalCluster(**kw)
+        with cluster, Client(cluster) as client:
             yield client
         return
     if not isinstance(scheduler, str):

@@ -51,6 +51,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -63,7 +64,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
 from ..analysis.identifiability import sensitivity
-from ..analysis.sweep import ConvergenceMap, SweepTask, sweep
+from ..analysis.sweep import ConvergenceMap, SweepTask, kept_environment, sweep
 from ..estimation import estimate
 from ..estimation.globalization import Continuation, observed_states
 from ..estimation.result import Estimate
@@ -331,15 +332,14 @@ def _cluster(workers: int | None, notes: list[str]) -> Iterator[Any]:
     n = workers or min(2, os.cpu_count() or 1)
     from distributed import Client, LocalCluster
 
-    # Runs that diverge overflow on purpose; the outcome is their status, so
-    # the workers' RuntimeWarnings are noise. Spawned workers read the filter
-    # from the environment when they start.
-    old = os.environ.get("PYTHONWARNINGS")
-    os.environ["PYTHONWARNINGS"] = "ignore::RuntimeWarning"
     # A free port for the dashboard (None would mean the default, maybe taken).
     kw: dict[str, Any] = dict(dashboard_address=":0", silence_logs=logging.ERROR)
     cluster = None
-    try:
+    with kept_environment():
+        # Runs that diverge overflow on purpose; the outcome is their status, so
+        # the workers' RuntimeWarnings are noise. Spawned workers read the filter
+        # from the environment when they start.
+        os.environ["PYTHONWARNINGS"] = "ignore::RuntimeWarning"
         if n > 1:
             try:
                 cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1, **kw)
@@ -348,11 +348,6 @@ def _cluster(workers: int | None, notes: list[str]) -> Iterator[Any]:
                              "the sweeps ran on threads of this process")
         if cluster is None:
             cluster = LocalCluster(processes=False, n_workers=1, threads_per_worker=n, **kw)
-    finally:
-        if old is None:
-            os.environ.pop("PYTHONWARNINGS", None)
-        else:
-            os.environ["PYTHONWARNINGS"] = old
     with cluster, Client(cluster) as client:
         yield client
 
@@ -368,6 +363,8 @@ class _Study:
     out: Path
     settings: StudySettings
     quiet: bool
+    resume: bool = False
+    reused: int = 0
     uav: GenericUAV = field(init=False)
     truth: dict[str, float] = field(init=False)
     record: Record = field(init=False)
@@ -379,6 +376,11 @@ class _Study:
     figures: list[str] = field(default_factory=list)
 
     # -- helpers ------------------------------------------------------------------
+
+    @property
+    def sweeps(self) -> Path:
+        """Where the sweeps keep their finished runs until the study ends."""
+        return self.out / "sweeps"
 
     def say(self, text: str = "") -> None:
         if not self.quiet:
@@ -412,8 +414,8 @@ class _Study:
 
 
 def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quiet: bool = False,
-              workers: int | None = None, *, settings: StudySettings | None = None
-              ) -> dict[str, Any]:
+              workers: int | None = None, *, settings: StudySettings | None = None,
+              resume: bool = False) -> dict[str, Any]:
     """Run the paper's section VI study on the generic UAV and write the report.
 
     Parameters
@@ -430,6 +432,13 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
         processes; 0 runs them in a plain loop here).
     settings : StudySettings, optional
         Overrides ``quick``.
+    resume : bool
+        Continue an interrupted study in ``out``. Every sweep writes each
+        finished estimation to ``out/sweeps/`` as it completes; with
+        ``resume`` those are read back instead of run again (a sweep whose
+        tasks differ, e.g. other settings, is refused). Without it an old
+        ``out/sweeps/`` is cleared first. A finished study removes the
+        folder: its results are in ``results.json``.
 
     Returns
     -------
@@ -440,8 +449,10 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     """
     t_start = time.perf_counter()
     s = settings or (StudySettings.quick() if quick else StudySettings())
-    st = _Study(Path(out), s, quiet)
+    st = _Study(Path(out), s, quiet, resume=resume)
     st.out.mkdir(parents=True, exist_ok=True)
+    if not resume:
+        shutil.rmtree(st.sweeps, ignore_errors=True)
     st.say(f"lftid demo: the paper's section VI study on the generic UAV "
            f"({'quick' if quick and settings is None else 'full'} version) -> {st.out}")
 
@@ -470,7 +481,13 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     st.results["figures"] = st.figures
     st.results["settings"] = _clean(asdict(s))
     st.results["quick"] = bool(quick and settings is None)
+    st.results["runs_read_back"] = st.reused
+    if st.reused:
+        st.notes.append(f"{st.reused} estimations were read back from an interrupted run "
+                        "(resume), so the timings count only the rest")
     doc = _write(st)
+    # every result is in results.json now; the per-run files were for --resume
+    shutil.rmtree(st.sweeps, ignore_errors=True)
     st.say(f"\nwall time {st.timings['total']:.1f} s; report: {st.out / 'report.md'}")
     return doc
 
@@ -846,15 +863,20 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
             **st.options(protocol.states, method, aid, x0=protocol.x0))
             for grid, aid, method, th, be in specs]
 
-    def run(specs: Sequence[tuple[str, str, str, float, float]]) -> list[_Outcome]:
+    def run(specs: Sequence[tuple[str, str, str, float, float]], part: str) -> list[_Outcome]:
+        folder = st.sweeps / f"{_slug(protocol.prefix) or 'paper'}_{part}"
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
-            res = sweep(tasks_for(specs), scheduler=scheduler)
+            res = sweep(tasks_for(specs), scheduler=scheduler, out=folder,
+                        resume=st.resume and folder.exists())
+        st.reused += len(res.reused)
+        if res.reused:
+            st.say(f"  {len(res.reused)} of {len(specs)} read back from {folder}")
         return [_outcome(r, protocol.correct, s.truth_rtol) for r in res.runs]
 
     st.say(f"\nSweeps ({protocol.description.split(':')[0]}): {len(grids)} estimations on "
            "Dask ...")
-    outcomes = run(grids)
+    outcomes = run(grids, "grids")
     best = _best_aid(outcomes, s, protocol.prefix)
     if best is not None:
         extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
@@ -862,7 +884,7 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
                  if not s.on_coarse_map(a, b)]
         st.say(f"best aid (be line and coarse map): {best}; the rest of its maps: "
                f"{len(extra)} estimations ...")
-        outcomes += run(extra)
+        outcomes += run(extra, "best")
     others = _mark_other_solutions(st, outcomes)
     _mark_same_as_plain(outcomes)
     if protocol.paper:
