@@ -20,9 +20,17 @@ report folder (``report.md`` with tables and PNG figures, ``results.json``):
    ``th = 1.5 th_true`` and initial-condition set 3; maps of the outcome over
    a two-dimensional grid of guesses; the same with the globalization aids
    of :mod:`lftid.estimation.globalization` (issue 9);
+   the aids again with the data's initial state given and none estimated
+   (``known_x0``): on our data IC set 3 has a solution that fits better
+   than the one near the truth, so issue 9's target ("reaches the truth")
+   is judged where the truth is the least-squares solution;
 6. Figs. 9-10: iteration histories;
 7. the paper's Table 4 beside ours, and whether its conclusions hold here,
    computed from the measured numbers.
+
+Every sweep writes its finished runs to ``out/sweeps/`` as they complete;
+``run_study(..., resume=True)`` (``lftid demo --resume``) reads them back
+after an interruption instead of running them again.
 
 Outcome of a run. The "correct solution" of an initial-condition set is the
 estimate reached from the true parameters (a tight Kogan run): with some
@@ -807,10 +815,14 @@ def _known_x0_protocol(st: _Study) -> _Protocol:
     ref = st.estimate(st.truth, [], "kogan", tol=1e-8, max_steps=100, x0=st.x0_true)
     correct = {k: float(v) for k, v in ref.params.items()}
     paper_set3 = st.results.get("table3", {}).get("sets", {}).get("3", {}).get("J/N")
+    check = st.results.get("lower_solution_check")
+    why = (f"On these data IC set 3 has a solution that fits better than the one near the "
+           f"truth (J/N {check['other']:.3g} against {check['correct']:.3g}, section 5), so "
+           "no descent method can be asked to prefer the truth there"
+           if check else "IC set 3 holds most initial states at zero, so its best fit need "
+           "not be the one near the truth")
     text = ("Initial state known: the data's x0 = 0.02 x(0.01) given and no initial state "
-            "estimated. On these data IC set 3 has solutions that fit better than the one "
-            "near the truth (section 5), so no descent method can be asked to prefer the "
-            "truth there; with x0 known the truth is the least-squares solution (Kogan "
+            f"estimated. {why}; with x0 known the truth is the least-squares solution (Kogan "
             f"from the truth: {ref.status}, J/N = {ref.cost:.3g}"
             + (f", against {paper_set3:.3g} for set 3" if paper_set3 is not None else "")
             + "), and the aids' reach is measured against it.")
