@@ -447,14 +447,20 @@ def test_fuzz_toml_text(text):
         pass
 
 
+def _cubic_example_with(tmp_path, estimate_lines: str):
+    """The cubic example's configuration with lines added to its [estimate] table."""
+    text = (EXAMPLES / "cubic_damper.toml").read_text().replace(
+        "max_steps = 100", "max_steps = 100\n" + estimate_lines)
+    path = tmp_path / "aids.toml"
+    path.write_text(text)
+    return path
+
+
 def test_aid_options_may_be_given_as_tables(tmp_path):
     from lftid.config import load_config
 
-    text = (EXAMPLES / "cubic_damper.toml").read_text().replace(
-        "max_steps = 100", "max_steps = 100\ndamping = { shrink = 0.25 }\n"
-                           "segments = { count = 3 }\nstart = { blend = 0.5 }")
-    path = tmp_path / "aids.toml"
-    path.write_text(text)
+    path = _cubic_example_with(tmp_path, "damping = { shrink = 0.25 }\n"
+                                         "segments = { count = 3 }\nstart = { blend = 0.5 }")
     est = load_config(path).build().estimate()
     assert est.converged
     assert any("multiple shooting: 3 segments" in w for w in est.warnings)
@@ -463,11 +469,8 @@ def test_aid_options_may_be_given_as_tables(tmp_path):
 def test_continuation_is_given_as_a_table_with_its_step_cap(tmp_path):
     from lftid.config import load_config
 
-    text = (EXAMPLES / "cubic_damper.toml").read_text().replace(
-        "max_steps = 100", "max_steps = 100\n"
-                           "continuation = { fractions = [0.3, 1.0], max_steps = 2 }")
-    path = tmp_path / "cont.toml"
-    path.write_text(text)
+    path = _cubic_example_with(tmp_path,
+                               "continuation = { fractions = [0.3, 1.0], max_steps = 2 }")
     est = load_config(path).build().estimate()
     note = next(w for w in est.warnings if w.startswith("continuation"))
     first = note.split(": ", 1)[1].split("; ")[0]
@@ -477,9 +480,6 @@ def test_continuation_is_given_as_a_table_with_its_step_cap(tmp_path):
 def test_bad_aid_table_names_the_key(tmp_path):
     from lftid.config import ConfigError, load_config
 
-    text = (EXAMPLES / "cubic_damper.toml").read_text().replace(
-        "max_steps = 100", "max_steps = 100\ndamping = { shrink = 3.0 }")
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
+    path = _cubic_example_with(tmp_path, "damping = { shrink = 3.0 }")
     with pytest.raises(ConfigError, match=r"estimate\.damping"):
         load_config(path)
