@@ -27,6 +27,7 @@ from lftid.benchmarks.cubic_damper import (
     CUBIC_DAMPER_X0,
     cubic_damper,
 )
+from lftid.benchmarks.uav_study import FINE_CONTINUATION
 from lftid.estimation.globalization import Blend, Continuation
 
 AIDS = {
@@ -39,9 +40,8 @@ AIDS = {
     "blend(0.5)": {"start": Blend(0.5)},
     "continuation": {"continuation": Continuation()},
     # the best combination on the generic UAV (lftid demo, x0 known)
-    "fine cont.+bt+LM": {"continuation": Continuation((0.1, 0.2, 0.35, 0.5, 0.75, 1.0),
-                                                      max_steps=20),
-                         "damping": True, "levenberg_marquardt": True},
+    "fine cont.+bt+LM": {"continuation": FINE_CONTINUATION, "damping": True,
+                         "levenberg_marquardt": True},
 }
 METHODS = ("ql2", "tangent-hyperbolas", "kogan")
 

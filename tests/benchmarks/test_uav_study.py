@@ -160,9 +160,20 @@ def test_with_the_initial_state_known_the_correct_solution_is_the_truth(study):
             assert r["cost"] < 1e-6 * res["data"]["mean_square"]
     # the paper's protocol keeps its own runs
     assert not any(r["grid"].startswith("known_x0:") for r in res["runs"])
-    target = known["aids"]["target"]
-    assert set(target["per_method"]) == set(METHODS)
-    assert target["met"] == any(v["met"] for v in target["per_method"].values())
+    # the target's numbers, recounted from the runs themselves
+    target, best = known["aids"]["target"], known["aids"]["best"]
+    be_paper = res["settings"]["be_paper"]
+    for mt in METHODS:
+        mine = [r for r in runs if r["aid"] == best and r["method"] == mt]
+        grid = [r for r in mine if r["grid"] == "known_x0:map"]
+        line = [r for r in mine if r["grid"] == "known_x0:line"
+                and any(math.isclose(r["be"], b) for b in be_paper)]
+        hits = sum(r["outcome"] == "truth" for r in line)
+        frac = sum(r["outcome"] == "truth" for r in grid) / len(grid)
+        got = target["per_method"][mt]
+        assert got["paper_grid"] == [hits, len(be_paper)]
+        assert got["map_fraction"] == pytest.approx(frac)
+        assert got["met"] == (hits == len(be_paper) and frac >= 0.9)
 
 
 def test_ic_set_3_has_a_solution_that_fits_better_than_the_one_near_the_truth(study, tmp_path):

@@ -43,6 +43,34 @@ def test_aids_change_nothing_where_the_plain_procedure_converges(long_record, ai
     assert aided.n_steps >= 1
 
 
+def test_a_plain_step_within_the_tolerance_converges_although_its_merit_rises():
+    """At the minimum the re-simulated cost only shows round-off; backtracking used to stall.
+
+    The generic UAV with its data's initial state given, from th = 0.8 th_true,
+    be = 3 (a start of the demo's map): the last tangent-hyperbolas step changes be
+    by 2e-8 and raises the re-simulated J/N from 3.6109e-22 to 3.6122e-22.
+    """
+    from lftid.benchmarks.generic_uav import generic_uav
+
+    uav = generic_uav()
+    m, truth = uav.lft, uav.true_parameters
+
+    def step(t):
+        return Record(t, np.full((t.size, 1), 0.1), inputs=["uac"])
+
+    x0 = 0.02 * simulate(m, truth, None, step(np.linspace(0, 0.01, 21))).x[-1]
+    data = simulate(m, truth, x0, step(np.linspace(0, 0.05, 101))).to_record()
+    guess = {"th1": 0.8046 * truth["th1"], "th2": 0.8046 * truth["th2"], "be": 3.0}
+    opts = dict(x0=x0, estimate_x0=[], method="tangent-hyperbolas", max_steps=50, tol=1e-3)
+    plain = estimate(m, data, guess, **opts)
+    assert plain.converged
+    for aid in ({"damping": True}, {"damping": True, "levenberg_marquardt": True}):
+        aided = estimate(m, data, guess, **opts, **aid)
+        assert aided.converged, (aid, aided.message)
+        assert aided.n_steps == plain.n_steps
+        assert aided.params == pytest.approx(plain.params, rel=1e-9)
+
+
 def test_best_aid_converges_from_a_wider_basin_than_the_plain_procedure(long_record):
     """A 4 x 4 basin over 0.3x - 3x of the truth (the benchmark runs 15 x 15)."""
     model, data = long_record

@@ -475,7 +475,7 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     stage("data", lambda: _data(st))
     sets = stage("table2", lambda: _table2(st))
     correct = stage("table3", lambda: _table3(st, sets))
-    paper = _Protocol("", tuple(sets["3"]), None, correct,
+    paper = _Protocol("", "IC set 3 from x0 = 0", tuple(sets["3"]), None, correct,
                       "IC set 3 from x0 = 0: the paper's protocol")
     with _cluster(workers, st.notes) as scheduler:
         outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, paper))
@@ -814,7 +814,7 @@ def _known_x0_protocol(st: _Study) -> _Protocol:
     """The data's initial state given and none estimated: the truth is the least squares."""
     ref = st.estimate(st.truth, [], "kogan", tol=1e-8, max_steps=100, x0=st.x0_true)
     correct = {k: float(v) for k, v in ref.params.items()}
-    paper_set3 = st.results.get("table3", {}).get("sets", {}).get("3", {}).get("J/N")
+    paper_set3 = st.results["table3"]["sets"]["3"]["J/N"]
     check = st.results.get("lower_solution_check")
     why = (f"On these data IC set 3 has a solution that fits better than the one near the "
            f"truth (J/N {check['other']:.3g} against {check['correct']:.3g}, section 5), so "
@@ -823,10 +823,10 @@ def _known_x0_protocol(st: _Study) -> _Protocol:
            "not be the one near the truth")
     text = ("Initial state known: the data's x0 = 0.02 x(0.01) given and no initial state "
             f"estimated. {why}; with x0 known the truth is the least-squares solution (Kogan "
-            f"from the truth: {ref.status}, J/N = {ref.cost:.3g}"
-            + (f", against {paper_set3:.3g} for set 3" if paper_set3 is not None else "")
-            + "), and the aids' reach is measured against it.")
-    return _Protocol("known_x0:", (), np.asarray(st.x0_true, dtype=float), correct, text)
+            f"from the truth: {ref.status}, J/N = {ref.cost:.3g}, against {paper_set3:.3g} for "
+            "set 3), and the aids' reach is measured against it.")
+    return _Protocol("known_x0:", "Initial state known", (),
+                     np.asarray(st.x0_true, dtype=float), correct, text)
 
 
 @dataclass(frozen=True)
@@ -839,6 +839,7 @@ class _Protocol:
     """
 
     prefix: str
+    name: str
     states: tuple[str, ...]
     x0: np.ndarray | None
     correct: dict[str, float]
@@ -850,6 +851,10 @@ class _Protocol:
 
     def grid(self, name: str) -> str:
         return self.prefix + name
+
+    def file(self, name: str) -> str:
+        """A figure's file name, the protocol's slug in front (none for the paper's)."""
+        return f"{_slug(self.prefix)}_{name}" if self.prefix else name
 
 
 def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
@@ -886,10 +891,9 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
             st.say(f"  {len(res.reused)} of {len(specs)} read back from {folder}")
         return [_outcome(r, protocol.correct, s.truth_rtol) for r in res.runs]
 
-    st.say(f"\nSweeps ({protocol.description.split(':')[0]}): {len(grids)} estimations on "
-           "Dask ...")
+    st.say(f"\nSweeps ({protocol.name}): {len(grids)} estimations on Dask ...")
     outcomes = run(grids, "grids")
-    best = _best_aid(outcomes, s, protocol.prefix)
+    best = _best_aid(outcomes, s, protocol)
     if best is not None:
         extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
                  for a in s.map_th_factors for b in s.map_be_factors
@@ -932,7 +936,8 @@ def _score(outs: Sequence[_Outcome]) -> tuple[float, float]:
     return (len(hit) / max(len(outs), 1), -sims)
 
 
-def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings, prefix: str = "") -> str | None:
+def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings,
+              protocol: _Protocol) -> str | None:
     """The aid with the largest share of starts reaching the truth, be line and coarse map.
 
     Ties go to the fewer re-simulations of the runs that reached it.
@@ -940,8 +945,8 @@ def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings, prefix: str = "") 
     if not s.aids:
         return None
     scores = {a: _score([o for o in outcomes if o.aid == a and (
-        o.grid == prefix + "line" or (o.grid == prefix + "map"
-                                      and s.on_coarse_map(o.th, o.be)))])
+        o.grid == protocol.grid("line") or (o.grid == protocol.grid("map")
+                                            and s.on_coarse_map(o.th, o.be)))])
         for a in s.aids}
     return max(s.aids, key=lambda a: scores[a])
 
@@ -1169,7 +1174,7 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                              f"{d['mean_wall_time']:.2f}"])
     measured = observed_states(st.uav.lft, st.uav.lft.parameter_vector(st.truth),
                                st.uav.lft.n_inputs)
-    target = _target(st, outcomes, best, protocol.prefix)
+    target = _target(st, outcomes, best, protocol)
     result = {"rows": data, "best": best, "target": target,
               "grids": {"line": "line", "coarse_map": coarse, "map": full},
               "measured_start_applicable": bool(measured)}
@@ -1195,24 +1200,23 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
               ("" if measured else " `start=\"measured\"` does not apply: the pitch rate is "
                "not one of the model's states."), "", text, "",
               target["text"], ""]
-    st.say(f"\nGlobalization aids ({protocol.description.split(':')[0]})\n" + text + "\n"
-           + target["text"])
-    name = _coarse_maps_figure(st, outcomes, protocol.prefix)
+    st.say(f"\nGlobalization aids ({protocol.name})\n" + text + "\n" + target["text"])
+    name = _coarse_maps_figure(st, outcomes, protocol)
     st.md += ["Every aid on the coarse map (same colours as section 7):", "",
               f"![aids on the coarse map]({name})", ""]
     return result
 
 
 def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
-            prefix: str = "") -> dict[str, Any]:
+            protocol: _Protocol) -> dict[str, Any]:
     """Issue 9's target: the truth from every guess of the paper's grid and 90 % of the map."""
     s = st.settings
     if best is None:
         return {"text": "No aid was run.", "met": None}
     res, parts = {}, []
     for mt in METHODS:
-        line = [o for o in _line(outcomes, prefix + "line", best, mt, s.be_paper) if o]
-        grid = [o for o in outcomes if o.grid == prefix + "map" and o.aid == best
+        line = [o for o in _line(outcomes, protocol.grid("line"), best, mt, s.be_paper) if o]
+        grid = [o for o in outcomes if o.grid == protocol.grid("map") and o.aid == best
                 and o.method == mt]
         n_line = sum(o.outcome == "truth" for o in line)
         frac = sum(o.outcome == "truth" for o in grid) / len(grid) if grid else float("nan")
@@ -1275,7 +1279,7 @@ def _log_edges(centres: np.ndarray) -> np.ndarray:
     return np.exp(np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]]))
 
 
-def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = "") -> str:
+def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], protocol: _Protocol) -> str:
     """Every aid (columns) and method (rows) on the coarse map."""
     s = st.settings
     k = s.aid_map_stride
@@ -1285,7 +1289,7 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = 
     axes = np.atleast_2d(fig.subplots(len(METHODS), len(aids), sharex=True, sharey=True))
     for a, mt in enumerate(METHODS):
         for b, aid in enumerate(aids):
-            outs = [o for o in outcomes if o.grid == prefix + "map" and o.aid == aid
+            outs = [o for o in outcomes if o.grid == protocol.grid("map") and o.aid == aid
                     and o.method == mt and s.on_coarse_map(o.th, o.be)]
             n = sum(o.outcome == "truth" for o in outs)
             _map_panel(axes[a, b], st, outs, ths, bes,
@@ -1294,7 +1298,7 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], prefix: str = 
         axes[a, 0].set_ylabel("be guess [N m s^3]")
     for b in range(len(aids)):
         axes[-1, b].set_xlabel("th guess / th_true")
-    return st.figure(fig, f"{_slug(prefix)}{'_' if prefix else ''}maps_aids_coarse.png")
+    return st.figure(fig, protocol.file("maps_aids_coarse.png"))
 
 
 def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
@@ -1306,7 +1310,7 @@ def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                                       "1 elsewhere, 0 diverged"}
     legend = (f"Guesses: th1 and th2 scaled by one factor ({s.map_th[0]:g}x-{s.map_th[1]:g}x) "
               f"against be ({s.map_be[0]:g}x-{s.map_be[1]:g}x the truth), both log-spaced, "
-              f"{s.map_size} x {s.map_size}; {protocol.description.split(':')[0]}. Green: "
+              f"{s.map_size} x {s.map_size}; {protocol.name}. Green: "
               "converged to the correct solution (darker: more steps, the number in the "
               "cell); orange: converged elsewhere; grey: diverged. +: the truth; x: the "
               "paper's guess (1.5 th_true, 2 be_true).")
@@ -1326,9 +1330,8 @@ def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                                    numbers=s.map_size <= 16)
             ax.set_xlabel("th guess / th_true")
         axes[0].set_ylabel("be guess [N m s^3]")
-        fig.suptitle(f"{protocol.description.split(':')[0]}; {aid}", fontsize="medium")
-        name = st.figure(fig, f"{_slug(protocol.prefix)}{'_' if protocol.prefix else ''}"
-                              f"map_{_slug(aid)}.png")
+        fig.suptitle(f"{protocol.name}; {aid}", fontsize="medium")
+        name = st.figure(fig, protocol.file(f"map_{_slug(aid)}.png"))
         result[aid] = store
         md += [f"![map {aid}]({name})", ""]
     st.md += md

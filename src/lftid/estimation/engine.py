@@ -471,6 +471,14 @@ def _run(problem: Problem, guess: dict[str, float], options: dict, start: object
                 if not (np.all(np.isfinite(cand.w)) and all(np.all(np.isfinite(x))
                                                             for x in cand.x)):
                     verdict, w_acc, x0_acc, x_acc = "rejected", w, None, None
+                elif lam == 0.0 and _within_bounds(problem, cand.w) and _converged(
+                        st, w, cand.stage_ws, problem, cost_prev, cand.cost_lin, x0_before,
+                        cand.x0)[0]:
+                    # A plain step within the stopping tolerance ends the iteration as
+                    # it would end the plain procedure; the merit test would only see
+                    # the round-off of re-simulating at the minimum.
+                    verdict, w_acc, x0_acc, x_acc = "full", cand.w, cand.x0, cand.x
+                    merit_new = merit
                 else:
                     verdict, w_acc, x0_acc, x_acc, merit_new = _globalize(
                         problem, w, cand, merit, counters)
@@ -492,7 +500,7 @@ def _run(problem: Problem, guess: dict[str, float], options: dict, start: object
                 cost_prev = np.inf
                 continue  # a damped step is never a converged one
             done, why = _converged(st, w_old, cand.stage_ws, problem, cost_prev,
-                                   cand.cost_lin, x0_before)
+                                   cand.cost_lin, x0_before, x0_acc)
             cost_prev = cand.cost_lin
             if problem.continuity:
                 problem.penalty *= problem.penalty_growth
@@ -540,7 +548,8 @@ def _check_divergence(problem: Problem, w: np.ndarray, xs: list[np.ndarray], cos
 
 
 def _converged(st: Stopping, w_old: np.ndarray, stage_ws: list[np.ndarray], problem: Problem,
-               cost_prev: float, cost: float, x0_old: list[np.ndarray]) -> tuple[bool, str]:
+               cost_prev: float, cost: float, x0_old: list[np.ndarray],
+               x0_new: list[np.ndarray]) -> tuple[bool, str]:
     """The stopping rule, applied to every step of the iteration.
 
     The paper's rule compares the iterate with the previous one. A
@@ -561,9 +570,10 @@ def _converged(st: Stopping, w_old: np.ndarray, stage_ws: list[np.ndarray], prob
         rel = max(float(np.max(np.abs(wn[free] - w_old[free]) / denom)) for wn in stage_ws)
         what = "parameters"
     else:
-        diffs = [np.abs(rp.x0[rp.x_free] - x0o[rp.x_free]) / np.maximum(np.abs(x0o[rp.x_free]),
-                                                                        1e-12)
-                 for rp, x0o in zip(problem.records, x0_old, strict=True) if rp.x_free.size]
+        diffs = [np.abs(x0n[rp.x_free] - x0o[rp.x_free]) / np.maximum(np.abs(x0o[rp.x_free]),
+                                                                       1e-12)
+                 for rp, x0o, x0n in zip(problem.records, x0_old, x0_new, strict=True)
+                 if rp.x_free.size]
         rel = float(max((np.max(d) for d in diffs), default=0.0))
         what = "initial states"
     if rel <= st.tol:

@@ -113,9 +113,11 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
     >>> res = estimate(model, record, {"k": 1.5, "be": 20.0}, method="kogan")  # doctest: +SKIP
     >>> print(res.summary())  # doctest: +SKIP
     """
+    if int(max_steps) != max_steps or max_steps < 1:
+        raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
     args = dict(free=free, estimate_x0=estimate_x0, method=method, weights=weights,
                 refine=refine, max_step=max_step, tol=tol, stop=stop, cost_tol=cost_tol,
-                max_steps=max_steps, bounds=bounds, blowup=blowup,
+                max_steps=int(max_steps), bounds=bounds, blowup=blowup,
                 coloured_residuals=coloured_residuals, rcond_warning=rcond_warning,
                 auto_rcond=auto_rcond, damping=damping,
                 levenberg_marquardt=levenberg_marquardt, start=start, callback=callback)
@@ -151,8 +153,6 @@ def _prepare(model: Model, records, guess, x0, *, free, estimate_x0, method, wei
     for name, value in (("tol", tol), ("cost_tol", cost_tol), ("blowup", blowup)):
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"`{name}` must be a positive number, got {value!r}.")
-    if int(max_steps) != max_steps or max_steps < 1:
-        raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
     if stop not in ("parameters", "cost"):
         raise ValueError(f"`stop` must be 'parameters' or 'cost', got {stop!r}.")
     ml = isinstance(weights, str)
@@ -217,10 +217,8 @@ def _with_continuation(model, recs: list[Record], guess, x0, cont: Continuation,
     g, x0g, prev, notes = guess, x0, None, []
     for frac in cont.fractions:
         part = recs if frac == 1.0 else [_window(r, frac) for r in recs]
-        limit = args["max_steps"]
-        window_args = args
-        if frac < 1.0 and cont.max_steps is not None and isinstance(limit, (int, np.integer)):
-            window_args = dict(args, max_steps=min(int(cont.max_steps), int(limit)))
+        window_args = args if frac == 1.0 or cont.max_steps is None else dict(
+            args, max_steps=min(cont.max_steps, args["max_steps"]))
         res = estimate(model, part, g, x0=x0g, **window_args)
         notes.append(f"{frac:g}: {res.status} in {res.n_steps} steps")
         if frac < 1.0 and res.converged:
