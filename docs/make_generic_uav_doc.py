@@ -1,10 +1,11 @@
 """Write ``docs/generic_uav.md`` and its figures in ``docs/generic_uav/``.
 
 Everything in the page is computed here from :mod:`lftid.benchmarks.generic_uav`:
-the structure's tables and sketch, the mode table, the flutter analysis
-(p-k on the exact strip theory and the eigenvalues of the 38-state model),
-the error of the rational approximation and a simulation of the limit
-cycle. Run from the repository root::
+the structure's tables and sketches, the mode table beside the paper's
+Table 1, the flutter analysis (p-k on the exact strip theory and the
+eigenvalues of the 38-state model), the error of the rational
+approximation, the hinge damper's lock number and step responses, and a
+simulation of the limit cycle. Run from the repository root::
 
     python docs/make_generic_uav_doc.py
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import matplotlib
@@ -26,21 +27,32 @@ import numpy as np
 
 from lftid import simulate
 from lftid.benchmarks.generic_uav import (
+    PAPER_MODE_NAMES,
+    UAV_BE_TRUE,
     UAV_FLUTTER_MODES,
+    UAV_MODE_FREQUENCIES_HZ,
     UAV_RFA_LAGS,
     UAVDesign,
     generic_uav,
     uav_aerodynamics,
     uav_flutter,
+    uav_hinge_lock,
     uav_mass_properties,
     uav_mode_table,
+    uav_modes,
     uav_rfa,
     uav_strip_theory,
     uav_structure,
 )
 
-# The paper's numbers (MATH.md section 7), for the comparison table.
-PAPER = {"V_F": 39.8, "f_F": 37.6, "th1": -3.4548e4, "th2": -5.4927e4, "f8": 29.6, "f9": 37.3}
+# The paper's numbers (MATH.md section 7), for the comparison table; f8, f9
+# are implied by its th1, th2 (sqrt(-th) / 2 pi, aerodynamic stiffness at
+# 45 m/s included).
+PAPER = {"V_F": 39.8, "f_F": 37.6, "th1": -3.4548e4, "th2": -5.4927e4}
+PAPER["f8"] = float(np.sqrt(-PAPER["th1"]) / (2 * np.pi))
+PAPER["f9"] = float(np.sqrt(-PAPER["th2"]) / (2 * np.pi))
+# The paper's grid of be guesses (Table 4) in its own units [N mm s^3].
+PAPER_BE_GRID = (5.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0)
 
 DPI = 90
 
@@ -108,6 +120,41 @@ def structure_sketch(s, out: Path) -> str:
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return _save(fig, out / "structure.png")
+
+
+def side_view(s, mp, out: Path) -> str:
+    """Side view (x-z) of the half aircraft: the high wing on its rigid link."""
+    d = s.design
+    nodes = s.nodes
+    fig, ax = plt.subplots(figsize=(7.5, 3.3))
+    xs = np.array(d.fuselage_stations)
+    ax.plot(xs, np.zeros_like(xs), "o-", color="0.3", lw=3, ms=3, label="fuselage beam")
+    zw = d.wing_height
+    f_root = next(n for n in s.fuselage_nodes if abs(nodes[n][0] - d.wing_x) < 1e-9)
+    ax.plot([d.wing_x, d.wing_x], [0.0, zw], "k-", lw=2.5,
+            label=f"rigid link `{f_root}`-`{s.wing_nodes[0]}`")
+    le, te = d.wing_le_x, d.wing_le_x + d.chord
+    ax.fill([le, te, te, le], [zw - 0.02, zw - 0.005, zw + 0.005, zw + 0.02], color="tab:blue",
+            alpha=0.35, label=f"wing section, elastic axis at z = {zw:g} m")
+    ax.plot([d.wing_x], [zw], "o", color="tab:blue", ms=5)
+    xh = d.wing_le_x + d.aileron_hinge * d.chord
+    ax.plot([xh, te], [zw, zw], "-", color="tab:red", lw=3, label="aileron (hinge to TE)")
+    tle, tte = d.tail_le_x, d.tail_le_x + d.tail_chord
+    ax.plot([tle, tte], [0.0, 0.0], "-", color="tab:green", lw=4, alpha=0.6,
+            label="horizontal tail")
+    sx = nodes[s.sensor_node]
+    ax.plot([sx[0]], [sx[2]], "^", ms=9, color="tab:purple", label="pitch-rate sensor")
+    ax.plot([mp["x_cg"]], [mp["z_cg"]], "P", ms=10, color="tab:orange",
+            label=f"CG (x = {mp['x_cg']:.3f}, z = {mp['z_cg']:.3f} m)")
+    ax.set_xlim(xs[0] - 0.1, xs[-1] + 0.1)
+    ax.set_ylim(-0.2, zw + 0.2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (aft from the nose)")
+    ax.set_ylabel("z [m] (up)")
+    ax.set_title("Side view: the wing sits on a rigid link above the fuselage beam", fontsize=9)
+    ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.45), ncol=3)
+    fig.tight_layout()
+    return _save(fig, out / "side_view.png")
 
 
 def mode_shapes(s, modal, table, out: Path) -> str:
@@ -211,7 +258,8 @@ def rfa_fit_plot(tab, rfa, st, out: Path) -> str:
 def lco_plot(uav, sim_nl, sim_lin, t, out: Path) -> str:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
     a1.plot(t, sim_lin.y[:, 0], color="0.6", lw=0.6, label="linear plant (no damper)")
-    a1.plot(t, sim_nl.y[:, 0], color="tab:blue", lw=0.6, label="cubic damper, be = 10")
+    a1.plot(t, sim_nl.y[:, 0], color="tab:blue", lw=0.6,
+            label=f"cubic damper, be = {uav.true_parameters['be']:g} N m s^3")
     a1.set_ylabel("pitch rate q [rad/s]")
     a1.set_ylim(-4 * np.abs(sim_nl.y[:, 0]).max(), 4 * np.abs(sim_nl.y[:, 0]).max())
     a1.legend(fontsize=7, loc="upper left")
@@ -245,13 +293,58 @@ def _design_table(d: UAVDesign) -> str:
             continue
         unit = next((u for key, u in units.items() if key in f.name), "")
         if f.name in ("wing_le_x", "semispan", "chord", "wing_break", "tail_le_x", "tail_chord",
-                      "tail_semispan", "aileron_span"):
+                      "tail_semispan", "aileron_span", "wing_height"):
             unit = "m"
         if f.name in ("wing_elastic_axis", "aileron_hinge", "tail_elastic_axis",
                       "elevator_hinge"):
             unit = "chord fraction"
         rows.append([f"`{f.name}`", f"{v:g}" if isinstance(v, float) else str(v), unit])
     return _md_table(["field", "value", "unit"], rows)
+
+
+def _onset_kind(f: float) -> str:
+    """Name of an instability by its frequency [Hz]."""
+    if f > 30.0:
+        return "the control-surface flutter"
+    if f < 2.0:
+        return "the short period: rigid heave and pitch"
+    return "an elastic mode"
+
+
+def _linear_damper_threshold(lin) -> float:
+    """Smallest linear hinge damping [N m s] that stabilises the 45 m/s plant (bisection)."""
+    a = lin.ase
+
+    def growth(be: float) -> float:
+        ev = np.linalg.eigvals(a.A + be * a.B2 @ a.C2)
+        return float(ev[np.abs(ev) > 1e-3].real.max())  # not the heave root (0)
+
+    lo, hi = 1e-4, 1.0
+    if growth(lo) <= 0 or growth(hi) >= 0:
+        return float("nan")
+    for _ in range(40):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if growth(mid) > 0 else (lo, mid)
+    return hi
+
+
+def _step_responses(uav, lin, bes) -> list[tuple[float | None, float, float]]:
+    """Peak hinge rate [rad/s] and mean-square pitch rate [s^-2] of a 0.1 rad step from rest.
+
+    0 to 0.05 s (the paper's data window); ``None``: the linear plant without a damper.
+    """
+    t = np.linspace(0.0, 0.05, 1001)
+    u = np.full((t.size, 1), 0.1)
+    out = []
+    for be in bes:
+        if be is None:
+            sim = simulate(lin.lft, lin.true_parameters, None, t, u)
+        else:
+            sim = simulate(uav.lft, dict(uav.true_parameters, be=be), None, t, u)
+        rate = np.gradient(uav.hinge_rotation(sim.x), t)
+        y = sim.y[::10, 0]  # the 101 samples of the data
+        out.append((be, float(np.abs(rate).max()), float(np.mean(y**2))))
+    return out
 
 
 def main(out_dir: Path) -> None:
@@ -284,7 +377,7 @@ def main(out_dir: Path) -> None:
             onsets.append((wide.speeds[i0] + w * (wide.speeds[i0 + 1] - wide.speeds[i0]),
                            wide.frequency[i0, jb]))
     onsets.sort()
-    t = np.linspace(0.0, 6.0, 3001)
+    t = np.linspace(0.0, 10.0, 5001)
     u = np.zeros((t.size, 1))
     sim_nl = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, method="RK4",
                       refine=2)
@@ -298,9 +391,15 @@ def main(out_dir: Path) -> None:
     f_lco = 0.5 * np.count_nonzero(np.diff(np.sign(sim_nl.p[last, 0])) != 0) / 1.0
     ev = uav.eigenvalues()
     unstable = ev[(ev.real > 1e-6) & (ev.imag > 0)]
+    be_lin = _linear_damper_threshold(generic_uav(damping="linear"))
+    # The paper's th1 with a softer actuator, and what it does to the flutter.
+    soft = replace(d, actuator_stiffness=32.0)
+    soft_th1 = generic_uav(nonlinear=False, design=soft).true_parameters["th1"]
+    soft_pk = uav_flutter(V, design=soft)
 
     figs = {
         "structure": structure_sketch(s, fig_dir),
+        "side": side_view(s, mp, fig_dir),
         "modes": mode_shapes(s, modal, table, fig_dir),
         "vg": vg_plot(pk, ss, fig_dir),
         "rfa_error": rfa_error_plot(rfa, fig_dir),
@@ -311,7 +410,8 @@ def main(out_dir: Path) -> None:
     # Tables.
     node_rows = []
     for r in s.node_table():
-        node_rows.append([f"`{r['node']}`", r["component"], f"{r['x']:.4g}", f"{r['y']:.4g}"])
+        node_rows.append([f"`{r['node']}`", r["component"], f"{r['x']:.4g}", f"{r['y']:.4g}",
+                          f"{r['z']:.4g}"])
     xs = d.fuselage_stations
     beam_rows = [
         ["fuselage, front", f"x {xs[0]:g} to {d.wing_x:g}", f"{d.fuselage_EI_front:.3g}", "-",
@@ -336,29 +436,71 @@ def main(out_dir: Path) -> None:
         ["elevator", f"whole tail span, {d.elevator_cg_offset:g} m aft of the hinge",
          f"{d.elevator_mass_per_length * d.tail_semispan:g}"],
     ]
-    mode_rows = []
-    for r in table:
-        shares = ", ".join(f"{k} {v:.2f}" for k, v in list(r["energy"].items())[:3])
-        mode_rows.append([str(r["mode"]), f"{r['frequency']:.2f}", r["description"], shares])
+    # Table 1: the paper's names beside ours, with the pitch at the sensor.
+    sensor = f"{s.sensor_node}.ry"
+    h_sensor = modal.points[sensor][0]
+    flat = uav_modes(replace(d, wing_height=0.0))
+    h_flat = flat.points[sensor][0]
     i, j = UAV_FLUTTER_MODES
+    paper_f = {i + 1: PAPER["f8"], j + 1: PAPER["f9"]}
+    f_now = np.array([r["frequency"] for r in table])
+    if not np.allclose(f_now, UAV_MODE_FREQUENCIES_HZ, rtol=5e-3, atol=1e-6):
+        raise RuntimeError(f"UAV_MODE_FREQUENCIES_HZ is stale: the modes are at {f_now}.")
+    mode_rows = []
+    for r, paper in zip(table, PAPER_MODE_NAMES, strict=True):
+        m = r["mode"]
+        shares = ", ".join(f"{k} {v:.2f}" for k, v in list(r["energy"].items())[:3])
+        pf = f"{paper_f[m]:.1f}" if m in paper_f else "-"
+        mode_rows.append([str(m), paper, pf, r["description"], f"{r['frequency']:.2f}",
+                          f"{abs(h_sensor[m - 1]):.2e}", shares])
+    fa = (3, 9)  # the fore-aft modes, 0-based
+    elastic_median = float(np.median(np.abs(h_sensor[2:])))
     cmp_rows = [
         ["flutter speed V_F [m/s]", f"{PAPER['V_F']}", f"{pk.flutter_speed:.2f}",
          f"{ss.flutter_speed:.2f}"],
         ["flutter frequency f_F [Hz]", f"{PAPER['f_F']}", f"{pk.flutter_frequency:.2f}",
          f"{ss.flutter_frequency:.2f}"],
-        [f"mode {i + 1} (aileron) [Hz]", f"{PAPER['f8']}", f"{table[i]['frequency']:.2f}", ""],
-        [f"mode {j + 1} (third wing bending) [Hz]", f"{PAPER['f9']}",
+        [f"mode {i + 1} (aileron) [Hz]", f"{PAPER['f8']:.1f} (from th1)",
+         f"{table[i]['frequency']:.2f}", ""],
+        [f"mode {j + 1} (third wing bending) [Hz]", f"{PAPER['f9']:.1f} (from th2)",
          f"{table[j]['frequency']:.2f}", ""],
         [f"th1 = A({14 + i + 1},{i + 1}) at 45 m/s [1/s^2]", f"{PAPER['th1']:.5g}", "",
          f"{uav.true_parameters['th1']:.5g}"],
         [f"th2 = A({14 + j + 1},{j + 1}) at 45 m/s [1/s^2]", f"{PAPER['th2']:.5g}", "",
          f"{uav.true_parameters['th2']:.5g}"],
-        ["be [N m s^3]", "10.0", "", f"{uav.true_parameters['be']:g}"],
+        ["be", "10.0 (printed N m s^3; read as N mm s^3)", "",
+         f"{uav.true_parameters['be']:g} N m s^3 = {1e3 * uav.true_parameters['be']:g} N mm s^3"],
+        ["lock number (0.1 rad step)", "-", "", f"{uav.lock_number():.2f}"],
     ]
     err = 100 * rfa.error
     worst = np.unravel_index(np.argmax(err), err.shape)
     wl = "c" if worst[1] == 14 else str(worst[1] + 1)
     err_rows = [[str(r + 1)] + [f"{e:.2f}" for e in err[r]] for r in range(14)]
+
+    # The hinge damper: lock numbers and step responses.
+    lock = uav_hinge_lock()
+    lock_rows = []
+    for be_mm, label in [(1e4, "paper's 10 read as N m s^3")] + [
+            (b, "paper's grid") for b in PAPER_BE_GRID[:1]] + [
+            (1e3 * UAV_BE_TRUE, "**shipped** (paper's 10 N mm s^3)")] + [
+            (b, "paper's grid") for b in PAPER_BE_GRID[1:]]:
+        be = 1e-3 * be_mm
+        hl = uav_hinge_lock(be)
+        lock_rows.append([f"{be_mm:g}", f"{be:g}", f"{be / UAV_BE_TRUE:g}",
+                          f"{hl.damper_moment:.4g}", f"{hl.number:.3g}", label])
+    steps = _step_responses(uav, lin, (None, 0.005, UAV_BE_TRUE, 0.05, 10.0))
+    step_rows = [["none (linear plant)" if be is None else f"{be:g}",
+                  f"{rate:.3g}", f"{ms:.3g}"] for be, rate, ms in steps]
+    # The alternative reading: the paper's aileron is heavier and stiffer.
+    k_heavy = 10.0 * lock.peak_rate**3 / (lock.number * abs(lock.u0))
+    I_hinge = d.aileron_hinge_inertia()
+    I_heavy = I_hinge * k_heavy / d.actuator_stiffness  # same spring frequency
+    f_spring = np.sqrt(d.actuator_stiffness / I_hinge) / (2 * np.pi)
+    c_ail = (1.0 - d.aileron_hinge) * d.chord
+    span_ail = y2 - y1
+    m_min = I_heavy / c_ail**2  # every kilogram at the trailing edge
+    m_plate = 3.0 * I_heavy / c_ail**2  # a uniform plate hinged at its leading edge
+    m_ail = d.aileron_mass_per_length * span_ail
 
     md = f"""# The generic UAV benchmark
 
@@ -368,19 +510,21 @@ The paper's numerical example (MATH.md section 7) is the 38-state
 aeroservoelastic model of a generic UAV whose NASTRAN and ZAERO data are not
 public. `lftid.benchmarks.generic_uav` rebuilds an open equivalent from a
 documented beam-stick structure with `lftid.ase`, tuned to behave like the
-paper's: a control-surface flutter between the aileron mode and the third
+paper's: its 14 modes in the order of the paper's Table 1, a
+control-surface flutter between the aileron mode and the third
 wing-bending mode near 40 m/s, the model taken at 45 m/s where the linear
 plant is unstable, and a cubic hinge damper that turns the instability into
 a limit cycle.
 
 ```python
 from lftid import simulate
-from lftid.benchmarks.generic_uav import generic_uav
+from lftid.benchmarks.generic_uav import generic_uav, uav_lock_number
 
-uav = generic_uav()                  # V = 45 m/s, rho = 1.225, cubic damper, be = 10
+uav = generic_uav()                  # 45 m/s, rho = 1.225, cubic damper, be = {UAV_BE_TRUE:g}
 uav.lft                              # LFTModel: 38 states, input uac, output q
 uav.true_parameters                  # th1, th2 (A(22,8), A(23,9)), be
 uav.flutter()                        # p-k flutter analysis (FlutterResult)
+uav.lock_number()                    # the damper's lock number, {uav.lock_number():.2f}
 generic_uav(damping="linear")        # q = be p instead of be p^3
 generic_uav(nonlinear=False)         # the linear plant, no damper
 ```
@@ -401,38 +545,54 @@ and the bending mode is damped by the whole wing: a control-surface flutter
 as slow as the paper's needs the third bending mode concentrated on the
 aileron's part of the span. That is why the wing has a stiff inner panel
 (which carries the fuel), a light and flexible outer panel with a
-leading-edge balance, and a tip pod.
+leading-edge balance, and a tip pod. Our th1 and th2 lie closer together
+than the paper's (aileron and third-bending frequencies of
+{table[i]['frequency']:.1f} and {table[j]['frequency']:.1f} Hz against the
+paper's implied {PAPER['f8']:.1f} and {PAPER['f9']:.1f} Hz): our flutter needs
+the two modes closer. A softer actuator ({soft.actuator_stiffness:g} instead of
+{d.actuator_stiffness:g} N m/rad) brings th1 to {soft_th1:.4g} 1/s^2, near the
+paper's, but moves the flutter to {soft_pk.flutter_speed:.1f} m/s
+({soft_pk.flutter_frequency:.1f} Hz), {'above' if soft_pk.flutter_speed > 45 else 'below'}
+the model's 45 m/s.
 
 ## Structure
 
 Right half of the aircraft, symmetric boundary conditions on the plane
 y = 0 (the fuselage nodes keep uy = rx = rz = 0), total mass
-{mp['mass']:.2f} kg, centre of gravity at x = {mp['x_cg']:.3f} m, pitch
-inertia about it {mp['pitch_inertia']:.1f} kg m^2 (of the half aircraft).
-Axes: x aft from the nose, y along the right wing, z up; SI units.
+{mp['mass']:.2f} kg, centre of gravity at x = {mp['x_cg']:.3f} m,
+z = {mp['z_cg']:.3f} m, pitch inertia about it {mp['pitch_inertia']:.1f} kg m^2
+(of the half aircraft). Axes: x aft from the nose, y along the right wing,
+z up; SI units.
 
 ![structure]({fig_dir.name}/{figs['structure']})
 
+![side view]({fig_dir.name}/{figs['side']})
+
 * **Fuselage**: a {xs[-1] - xs[0]:g} m beam along x on the plane of symmetry
   (half the aircraft's stiffness and mass), {len(xs)} nodes `f0 .. f{len(xs) - 1}`,
-  lumped masses below. The wing and the tail are rooted at fuselage nodes
-  (`{s.wing_nodes[0]}` at the wing's elastic axis, `{s.tail_nodes[0]}` at the
-  tail's).
-* **Wing**: straight, half-span {d.semispan:g} m, chord {d.chord:g} m,
-  leading edge at x = {d.wing_le_x:g} m, elastic axis at
-  {d.wing_elastic_axis:g} chord (x = {d.wing_x:g} m), {d.wing_elements}
-  beam elements (nodes `w1 .. w{d.wing_elements}`) with bending in two planes,
-  torsion and stretching; a tip pod of {d.tip_pod_mass:g} kg.
+  lumped masses below. The tail is rooted at a fuselage node
+  (`{s.tail_nodes[0]}`, at the tail's elastic axis).
+* **Wing**: a straight high wing, half-span {d.semispan:g} m, chord
+  {d.chord:g} m, leading edge at x = {d.wing_le_x:g} m, elastic axis at
+  {d.wing_elastic_axis:g} chord (x = {d.wing_x:g} m) and
+  {d.wing_height:g} m above the fuselage beam; {d.wing_elements} beam elements
+  (nodes `w1 .. w{d.wing_elements}`) with bending in two planes, torsion and
+  stretching; its root node `{s.wing_nodes[0]}` (on the plane of symmetry) is
+  carried by a rigid link from the fuselage node below it; a tip pod of
+  {d.tip_pod_mass:g} kg.
 * **Aileron**: y = {y1:g} to {y2:g} m, hinge line at {d.aileron_hinge:g}
-  chord, rigid in torsion, one hinge point per wing node it spans (nodes
-  `{', '.join(s.aileron_nodes)}`). The hinge points share one rotation
-  (`"aileron"`); the actuator is a rotational spring of
+  chord (at the wing's height), rigid in torsion, one hinge point per wing
+  node it spans (nodes `{', '.join(s.aileron_nodes)}`). The hinge points share
+  one rotation (`"aileron"`); the actuator is a rotational spring of
   {d.actuator_stiffness:g} N m/rad in the inboard hinge
   (`{s.actuator_hinge[0]}` on `{s.actuator_hinge[1]}`); the other hinge points
   are free to rotate about the hinge line and rigid otherwise. Inertia about
-  the hinge {d.aileron_hinge_inertia():.4g} kg m^2, mass centre
+  the hinge {I_hinge:.4g} kg m^2, mass centre
   {d.aileron_cg_offset:g} m aft of the hinge. The control mode is a unit
-  rotation of the aileron.
+  rotation of the aileron. (A torsionally flexible aileron, the paper's
+  "aileron torsion" in modes 10 and 13, would need one hinge rotation per
+  hinge point and a flap angle per strip, which `lftid.ase`'s hinges and
+  strips, one shared rotation per surface, do not model; it is left out.)
 * **Horizontal tail**: half-span {d.tail_semispan:g} m, chord
   {d.tail_chord:g} m, leading edge at x = {d.tail_le_x:g} m, elastic axis at
   {d.tail_elastic_axis:g} chord, {d.tail_elements} elements; an elevator over
@@ -447,6 +607,29 @@ Axes: x aft from the nose, y along the right wing, z up; SI units.
   (x = {s.nodes[s.sensor_node][0]:g} m), the station nearest the centre of
   gravity.
 
+### The high wing: why the fore-aft modes reach the pitch-rate sensor
+
+With the wing in the fuselage's plane (z = 0) a beam-stick model decouples
+exactly: in-plane (fore-aft) motion of the wing moves nodes along x and
+rotates them about z, the symmetric pitch and bending live in the x-z plane,
+and no element couples the two. The fore-aft modes 4 and 10 then leave the
+pitch rate at the sensor at round-off ({abs(h_flat[fa[0]]):.1e} and
+{abs(h_flat[fa[1]]):.1e} rad per unit modal coordinate, mass-normalised), and
+so do their sensitivities in Table 2; the paper ranks xi10 4th there.
+
+A real wing is not in the fuselage's plane: on a high-wing UAV its elastic
+axis sits some tenths of a metre above the fuselage's structural axis. Here
+`wing_height` = {d.wing_height:g} m (a fuselage some 0.6 m deep with the wing
+box on top), joined by a rigid link at the root. A fore-aft shear at the
+wing root then acts {d.wing_height:g} m above the fuselage's axis and pitches
+the fuselage; mass-orthogonality to rigid pitch about the (now raised)
+centre of gravity gives every fore-aft mode a fuselage pitch. At the sensor,
+modes 4 and 10 now pitch {abs(h_sensor[fa[0]]):.2e} and
+{abs(h_sensor[fa[1]]):.2e} rad per unit modal coordinate, against a median
+of {elastic_median:.2e} over the 12 elastic modes (column "pitch at sensor"
+of the mode table). The rigid pitch mode is taken about the centre of
+gravity in x and z, so that the dropped surge mode is mass-orthogonal to it.
+
 ### Beam properties
 
 {_md_table(["component", "extent [m]", "EI flapwise [N m^2]", "EI chordwise [N m^2]",
@@ -455,7 +638,10 @@ Axes: x aft from the nose, y along the right wing, z up; SI units.
 Radius of gyration of the wing sections about the elastic axis
 {d.wing_radius_of_gyration:g} m, of the tail's {d.tail_radius_of_gyration:g} m.
 The fuselage's lateral bending and torsion are antisymmetric motions, fixed
-by the symmetry plane.
+by the symmetry plane. The inner panel's torsional stiffness (GJ about
+{d.inner_GJ / d.inner_EI:.1f} times its flapwise EI, as for a closed wing
+box) keeps its torsion above the fourth bending mode, and the tail's
+torsion above its bending, as in the paper's Table 1.
 
 ### Lumped masses
 
@@ -463,24 +649,36 @@ by the symmetry plane.
 
 ### Nodes
 
-{_md_table(["node", "component", "x [m]", "y [m]"], node_rows)}
+{_md_table(["node", "component", "x [m]", "y [m]", "z [m]"], node_rows)}
 
-All nodes lie in the plane z = 0. Every field of the design
+The fuselage and the tail lie in the plane z = 0, the wing and the aileron
+at z = {d.wing_height:g} m. Every field of the design
 (`lftid.benchmarks.generic_uav.UAVDesign`; change one with
 `dataclasses.replace` and pass `design=` to any builder):
 
 {_design_table(d)}
 
-## Modes
+## Modes: Table 1
 
 The 15 lowest modes of the free-free half model (3 rigid: heave, pitch and
 surge) are computed; the rigid ones are rotated to heave and pitch about the
-centre of gravity, and surge, which strip theory does not load, is left out:
-14 symmetric modes, mass-normalised, structural damping g =
-{d.structural_damping:g} (`Bhh = diag(g omega)`). The last column is the share
-of the mode's kinetic energy by component and motion.
+centre of gravity, and surge, which strip theory does not load and the
+sensor does not see, is left out: 14 symmetric modes, mass-normalised,
+structural damping g = {d.structural_damping:g} (`Bhh = diag(g omega)`). The
+paper gives names only (its Table 1); its th1 and th2 imply the frequencies
+of modes 8 and 9. Ours are stored as `UAV_MODE_FREQUENCIES_HZ` (the tests
+hold the computed ones to 0.5 %); "pitch at sensor" is `|Phi|` of the
+pitch rotation at `{s.sensor_node}` [rad per unit modal coordinate]; the last
+column is the share of the mode's kinetic energy by component and motion.
 
-{_md_table(["mode", "f [Hz]", "description", "kinetic energy shares"], mode_rows)}
+{_md_table(["mode", "paper (Table 1)", "paper f [Hz]", "ours", "f [Hz]",
+            "pitch at sensor", "kinetic energy shares"], mode_rows)}
+
+The order and the kinds match mode by mode. What a beam-stick model with a
+rigid aileron cannot give: the paper's mode 8 is "aileron bending", ours the
+aileron's rotation on the actuator spring (with wing torsion); its modes 10
+and 13 carry aileron torsion, ours do not (ours 13 carries wing torsion
+instead).
 
 Modes {i + 1} and {j + 1} are the flutter pair:
 
@@ -497,9 +695,11 @@ frequencies `k = omega b / V` (b = {d.b:g} m):
 Minimum-state approximation (eq. 12) of the 14 structural rows and 15 columns
 (modes and the aileron's control mode) with 7 lag states, `Q(0)` exact; the
 lag roots are stored (`UAV_RFA_LAGS` =
-{', '.join(f'{g:g}' for g in UAV_RFA_LAGS)}), so that building the model
-fits only `D` and `E`. Largest error {100 * rfa.max_relative_error:.2f} % of
-the largest `|Q|` (element [{worst[0] + 1}, {wl}]); per element, in %:
+{', '.join(f'{g:g}' for g in UAV_RFA_LAGS)}, geometric), so that building the
+model fits only `D` and `E`; a smallest root of 0.03 leaves a spurious
+unstable real root (about `s = 0.0048 V / b`) in the rigid-body dynamics of
+this design. Largest error {100 * rfa.max_relative_error:.2f} % of the
+largest `|Q|` (element [{worst[0] + 1}, {wl}]); per element, in %:
 
 ![rfa error]({fig_dir.name}/{figs['rfa_error']})
 
@@ -521,8 +721,7 @@ aerodynamics are the rational approximation (dots); the two agree:
 * p-k: flutter at **{pk.flutter_speed:.2f} m/s, {pk.flutter_frequency:.2f} Hz**:
   the branch of mode {pk.flutter_mode + 3} (third wing bending) loses its
   damping through its coupling with the aileron mode {i + 1} (mass imbalance of
-  the aileron, whose frequency is below the bending mode's); without the
-  aileron rotation (a rigid actuator) the wing does not flutter below 100 m/s.
+  the aileron, whose frequency is below the bending mode's).
 * 38-state model: **{ss.flutter_speed:.2f} m/s, {ss.flutter_frequency:.2f} Hz**.
 * At 45 m/s the linear plant has the unstable pair
   {unstable[0].real:.3f} ± {abs(unstable[0].imag):.2f}i 1/s
@@ -531,25 +730,75 @@ aerodynamics are the rational approximation (dots); the two agree:
   period included, except the heave mode's zero root (altitude is not
   restored).
 * Up to 100 m/s the 38-state model's roots cross to instability at
-  {'; '.join(f"{v:.1f} m/s ({f:.2f} Hz)" for v, f in onsets)}: the
-  control-surface flutter, then, far beyond the model's speed, the
-  short-period pair (rigid heave and pitch, {onsets[-1][1]:.2f} Hz).
+  {'; '.join(f"{v:.1f} m/s ({f:.2f} Hz, {_onset_kind(f)})" for v, f in onsets)}.
+
+## The hinge damper: units and the lock number
+
+The paper prints `be = 10.0 N m s^3`. Its model came from MSC/NASTRAN,
+customarily run in mm-tonne-s units, where a moment is in N mm and a
+rotation rate in rad/s (a rotation has no length unit): `be = 10` in those
+units is **10 N mm s^3 = {UAV_BE_TRUE:g} N m s^3**, the value shipped here
+(`UAV_BE_TRUE`). The choice is made on physics, by the **lock number**
+
+    L = be max|dc'|^3 / (k_act |u0|)
+
+(`uav_lock_number`, `uav_hinge_lock`): the damper's moment at the peak
+hinge rate that the actuator commands, over the actuator's authority, the
+moment its spring ({d.actuator_stiffness:g} N m/rad) applies at the commanded
+deflection. For the paper's step `u0` = {lock.u0:g} rad the eq. 44 actuator's
+peak rate is max|dc'| = {lock.peak_rate:.4g} rad/s (from its impulse
+response, residues and poles) and the authority {lock.authority:g} N m. `L` of
+order 1: the damper shapes the hinge's motion, as the paper's Figs. 4-6
+show; `L >> 1`: the damper wins, the hinge cannot follow its command and the
+aileron moves with the wing.
+
+{_md_table(["be [N mm s^3]", "be [N m s^3]", "x be_true", "be (max dc')^3 [N m]",
+            "lock number L", ""], lock_rows)}
+
+The paper's grid of guesses be0 = {', '.join(f'{b:g}' for b in PAPER_BE_GRID)}
+(its Table 4) maps onto the same multiples, 0.5x to 5x, of the shipped
+value: lock numbers {uav_hinge_lock(1e-3 * PAPER_BE_GRID[0]).number:.3g} to
+{uav_hinge_lock(1e-3 * PAPER_BE_GRID[-1]).number:.3g}.
+
+What it does to a {lock.u0:g} rad actuator step from rest, over the paper's
+0.05 s data window (peak relative rotation rate of the actuator hinge; mean
+square of the pitch rate at the 101 samples):
+
+{_md_table(["be [N m s^3]", "peak hinge rate [rad/s]", "mean square pitch rate [s^-2]"],
+           step_rows)}
+
+At 10 N m s^3 the hinge moves at a fraction of its commanded rate and the
+pitch response shrinks by more than an order of magnitude: the aileron is
+locked to the wing, and the identification would see a plant without its
+control-surface dynamics.
+
+*The alternative reading*, that the paper's `be` is in N m s^3 and its
+aileron is far heavier and stiffer than ours, needs an actuator of
+{k_heavy:.3g} N m/rad to bring `L` at be = 10 N m s^3 down to the shipped
+{lock.number:.2f}, and, to keep the aileron's spring frequency
+(sqrt(k_act / I) = {f_spring:.1f} Hz, our aileron mode is at
+{table[i]['frequency']:.1f} Hz; the paper's about {PAPER['f8']:.0f} Hz), a
+hinge inertia of {I_heavy:.3g} kg m^2, {I_heavy / I_hinge:.0f} times ours. For
+an aileron of {span_ail:g} m span and {c_ail:.3g} m chord (aft of the hinge at
+{d.aileron_hinge:g} chord) that takes at least {m_min:.0f} kg with every
+kilogram at the trailing edge, {m_plate:.0f} kg as a uniform plate: against
+{m_ail:.2g} kg here and {mp['mass']:.0f} kg for the whole model. Impossible,
+so the units are N mm s^3.
 
 ## The limit cycle at 45 m/s
 
-With the cubic damper (`be` = 10 N m s^3) the oscillation that grows in the
-linear plant levels off; simulated with `lftid.simulate` (fixed-step RK4,
-1 ms) from `xid9 = 1e-3`, no input:
+With the cubic damper (`be` = {UAV_BE_TRUE:g} N m s^3) the oscillation that
+grows in the linear plant levels off; simulated with `lftid.simulate`
+(fixed-step RK4, 1 ms) from `xid9 = 1e-3`, no input:
 
 ![limit cycle]({fig_dir.name}/{figs['lco']})
 
 In the last second: relative hinge rotation rate `p` amplitude
 {p_amp:.4f} rad/s, aileron rotation {rot_amp:.3g} rad
 ({np.degrees(rot_amp):.3g} deg), pitch rate {q_amp:.3g} rad/s, at
-{f_lco:.1f} Hz. The amplitude is small because the damper is strong for this
-light aileron (`be p^3` balances the flutter's small negative damping at
-`p` of a few hundredths of a rad/s); it scales as `1/sqrt(be)`. A linear
-damper `q = be p` stabilises the plant from about `be` = 0.02 N m s/rad on.
+{f_lco:.1f} Hz. The amplitude is where `be p^3` balances the flutter's small
+negative damping; it scales as `1/sqrt(be)`. A linear damper `q = be p`
+stabilises the plant from `be` = {be_lin:.3g} N m s/rad on.
 
 *Page written in {time.perf_counter() - t_start:.0f} s.*
 """

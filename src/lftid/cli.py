@@ -183,7 +183,7 @@ def cli() -> None:
 @cli.command(short_help="Run the built-in demonstration: the paper's study on the UAV.",
              epilog="""\b
 Examples:
-  lftid demo                          the whole study (a few minutes), report in out/demo
+  lftid demo                          the whole study (about 4 min on 2 cores), report in out/demo
   lftid demo --resume                 continue an interrupted study, nothing run twice
   lftid demo --quick --out out/quick  a much smaller version (under a minute)
   lftid demo --cubic --json           the small cubic-damping example""")

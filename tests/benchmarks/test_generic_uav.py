@@ -2,24 +2,41 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
+import scipy.signal
 
 from lftid import simulate
+from lftid.ase import EQ44_DEN, EQ44_NUM
 from lftid.benchmarks.generic_uav import (
     MODE_DESCRIPTIONS,
+    PAPER_MODE_NAMES,
     UAV_BE_TRUE,
     UAV_FLUTTER_MODES,
+    UAV_MODE_FREQUENCIES_HZ,
     UAV_REDUCED_FREQUENCIES,
     UAVDesign,
+    actuator_peak_rate,
     generic_uav,
     uav_aerodynamics,
     uav_flutter,
+    uav_hinge_lock,
+    uav_lock_number,
     uav_mass_properties,
     uav_mode_table,
     uav_modes,
     uav_rfa,
     uav_structure,
+)
+
+# The dominant kinetic-energy share each mode of the paper's Table 1 must
+# have, in order (our names: MODE_DESCRIPTIONS).
+TABLE1_ENERGY = (
+    None, None, "wing bending", "wing fore-aft", "wing bending", "wing torsion", "fuselage",
+    "aileron rotation", "wing bending", "wing fore-aft", "tail bending", "tail torsion",
+    "wing bending", "wing torsion",
 )
 
 
@@ -43,7 +60,7 @@ def test_state_space_layout_is_the_papers(uav):
     assert uav.lft.input_names == ("uac",)
     assert uav.lft.output_names == ("q",)
     assert uav.lft.parameter_names == ("th1", "th2", "be")
-    assert uav.true_parameters["be"] == UAV_BE_TRUE == 10.0
+    assert uav.true_parameters["be"] == UAV_BE_TRUE == 0.01  # the paper's 10 N mm s^3
     lin = generic_uav(nonlinear=False)
     assert lin.lft.parameter_names == ("th1", "th2") and lin.lft.n_states == 38
 
@@ -80,11 +97,57 @@ def test_fourteen_modes_rigid_heave_and_pitch_first():
     # Heave: every node moves up alike; pitch: rotation about the CG.
     heave = np.array([pts[f"{n}.uz"][0][0] for n in s.nodes])
     np.testing.assert_allclose(heave, heave[0], rtol=1e-8)
+    z_cg = uav_mass_properties()["z_cg"]
+    assert 0.0 < z_cg < s.design.wing_height  # the high wing lifts the CG
     theta = pts["f0.ry"][0][1]
     for n, xyz in s.nodes.items():
         assert pts[f"{n}.ry"][0][1] == pytest.approx(theta, rel=1e-8)
         assert pts[f"{n}.uz"][0][1] == pytest.approx(-(xyz[0] - x_cg) * theta, abs=1e-8)
+        # About the CG in z too, so that the dropped surge mode is orthogonal to it.
+        assert pts[f"{n}.ux"][0][1] == pytest.approx((xyz[2] - z_cg) * theta, abs=1e-8)
     assert pts["aileron"][0][0] == pytest.approx(0.0, abs=1e-10)
+
+
+def test_mode_table_is_the_papers_table_1():
+    """Frequencies as documented, and each mode of the kind the paper's Table 1 names."""
+    table = uav_mode_table()
+    assert len(table) == len(UAV_MODE_FREQUENCIES_HZ) == len(PAPER_MODE_NAMES) == 14
+    f = np.array([r["frequency"] for r in table])
+    np.testing.assert_allclose(f, UAV_MODE_FREQUENCIES_HZ, rtol=5e-3, atol=1e-6)
+    for r, want in zip(table, TABLE1_ENERGY, strict=True):
+        if want is not None:
+            assert max(r["energy"], key=r["energy"].get) == want, r
+    # The ordinals of the names: 1st-4th bending, 1st-2nd fore-aft and torsion.
+    dominant = [max(r["energy"], key=r["energy"].get) for r in table[2:]]
+    for kind, ordinals in (("wing bending", ("First", "Second", "Third", "Fourth")),
+                           ("wing fore-aft", ("First", "Second")),
+                           ("wing torsion", ("First", "Second"))):
+        modes = [j + 2 for j, k in enumerate(dominant) if k == kind]
+        assert len(modes) == len(ordinals)
+        for j, o in zip(modes, ordinals, strict=True):
+            assert MODE_DESCRIPTIONS[j].startswith(o) and PAPER_MODE_NAMES[j].startswith(o)
+
+
+def test_fore_aft_modes_are_seen_by_the_pitch_rate_sensor():
+    """The high wing couples the fore-aft modes (4, 10) into the fuselage's pitch."""
+    s = uav_structure()
+    sensor = f"{s.sensor_node}.ry"
+    h = uav_modes().points[sensor][0]
+    elastic = np.abs(h[2:])
+    for j in (3, 9):
+        # Of the size of the other elastic modes' pitch at the sensor, not round-off.
+        assert abs(h[j]) > 0.2 * np.median(elastic)
+    # In the fuselage's plane (wing_height = 0) they decouple exactly.
+    flat = uav_modes(replace(UAVDesign(), wing_height=0.0)).points[sensor][0]
+    assert np.max(np.abs(flat[[3, 9]])) < 1e-8 * np.max(np.abs(flat[2:]))
+    # The pitch-rate response to an initial fore-aft displacement (the paper's
+    # Table 2 sensitivities, at the true parameters) over the data's 0.05 s.
+    lin = generic_uav(nonlinear=False)
+    t = np.linspace(0.0, 0.05, 101)
+    u = np.zeros((t.size, 1))
+    sup = {n: np.abs(simulate(lin.lft, lin.true_parameters, {n: 1.0}, t, u).y).max()
+           for n in ("xi9", "xi10")}
+    assert sup["xi10"] > 0.1 * sup["xi9"]
 
 
 def test_mode_table_names_the_flutter_modes():
@@ -132,6 +195,16 @@ def test_linear_plant_stable_below_flutter_unstable_at_45(uav, pk):
     assert abs(abs(bad[0].imag) / (2 * np.pi) - pk.flutter_frequency) < 2.0
 
 
+def test_no_spurious_instability_up_to_80_m_s(uav):
+    """Besides the flutter, every root is stable (the RFA's lag roots are chosen so)."""
+    for V in np.arange(5.0, 80.0 + 1e-9, 5.0):
+        ev = np.linalg.eigvals(uav.ase.state_matrix(V))
+        bad = ev[(ev.real > 1e-6) & (np.abs(ev) > 1e-3)]  # not the heave root (0)
+        # Only oscillatory roots of the flutter's frequency, none before it.
+        assert np.all(np.abs(bad.imag) / (2 * np.pi) > 30.0), (V, bad)
+        assert V > 39.0 or bad.size == 0
+
+
 def test_parameters_are_the_diagonal_of_minus_MhhB_inv_KhhB(uav):
     a = uav.ase
     i, j = UAV_FLUTTER_MODES
@@ -152,21 +225,63 @@ def test_linear_hinge_damping_stabilises():
 
 
 def test_cubic_damper_turns_the_instability_into_a_limit_cycle(uav):
-    t = np.linspace(0.0, 4.0, 2001)
-    sim = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, np.zeros((t.size, 1)),
-                   method="RK4", refine=2)
+    # be = 0.01 N m s^3: the cycle's p is about 1.5 rad/s; from xid9 = 1e-3
+    # the oscillation needs about 6 s to grow to it.
+    t = np.linspace(0.0, 8.0, 4001)
+    u = np.zeros((t.size, 1))
+    sim = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, method="RK4", refine=2)
     assert sim.success and np.all(np.isfinite(sim.x))
     p = sim.p[:, 0]
-    amp = [np.abs(p[(t >= s) & (t < s + 1.0)]).max() for s in range(4)]
+    amp = [np.abs(p[(t >= s) & (t < s + 1.0)]).max() for s in range(8)]
     # It grows from the small start (the linear plant is unstable) ...
     assert amp[1] > 1.3 * amp[0]
-    # ... and levels off at a sustained, bounded oscillation.
-    assert 0.9 < amp[3] / amp[2] < 1.1
-    last = t >= 3.0
+    # ... and levels off at a sustained, bounded oscillation ...
+    assert 0.95 < amp[7] / amp[6] < 1.05
+    # ... which a large start decays to: the cycle attracts from both sides.
+    big = simulate(uav.lft, uav.true_parameters, {"xid9": 1.0}, t, u, method="RK4", refine=2)
+    amp_big = np.abs(big.p[t >= 7.0, 0]).max()
+    assert np.abs(big.p[t < 1.0, 0]).max() > 3.0 * amp_big
+    assert amp_big == pytest.approx(amp[7], rel=0.03)
+    last = t >= 7.0
     crossings = np.count_nonzero(np.diff(np.sign(p[last])) != 0)
     assert 0.5 * crossings == pytest.approx(36.0, abs=4.0)  # cycles in one second [Hz]
     rot = uav.hinge_rotation(sim.x[last])
     assert 0.0 < np.abs(rot).max() < 1e-2  # a small limit cycle [rad]
+
+
+def test_lock_number_of_the_shipped_damper():
+    """be = 0.01 N m s^3 resists the commanded hinge motion without locking it."""
+    lock = uav_hinge_lock()
+    assert lock.be == UAV_BE_TRUE and lock.u0 == 0.1
+    assert 1.0 <= lock.number <= 10.0
+    assert generic_uav().lock_number() == pytest.approx(lock.number, rel=1e-12)
+    # The paper's be = 10 read in N m s^3 would lock the aileron.
+    assert uav_lock_number(10.0) == pytest.approx(1000.0 * lock.number, rel=1e-12)
+    assert uav_lock_number(10.0) > 1000.0
+    with pytest.raises(ValueError, match="cubic"):
+        generic_uav(damping="linear").lock_number()
+
+
+def test_lock_number_against_a_simulated_actuator():
+    """Peak hinge rate from lsim of eq. 44 alone; the number from its definition."""
+    u0 = 0.1
+    t = np.linspace(0.0, 0.2, 200001)
+    # dc'(s)/uac(s) = s G(s): the rate of the actuator's output.
+    rate_tf = scipy.signal.lti(np.polymul(EQ44_NUM, [1.0, 0.0]), EQ44_DEN)
+    _, rate, _ = scipy.signal.lsim(rate_tf, np.full(t.size, u0), t)
+    peak = np.abs(rate).max()
+    assert actuator_peak_rate(u0) == pytest.approx(peak, rel=1e-6)
+    assert actuator_peak_rate(-u0) == pytest.approx(peak, rel=1e-6)
+    k_act = UAVDesign().actuator_stiffness
+    for be in (0.005, 0.01, 0.05):
+        lock = uav_hinge_lock(be, u0)
+        assert lock.peak_rate == pytest.approx(peak, rel=1e-6)
+        assert lock.authority == pytest.approx(k_act * u0)
+        assert lock.damper_moment == pytest.approx(be * peak**3, rel=1e-5)
+        assert lock.number == pytest.approx(be * peak**3 / (k_act * u0), rel=1e-5)
+    # A stiffer actuator has more authority: the number falls as 1/k_act.
+    stiff = replace(UAVDesign(), actuator_stiffness=4.0 * k_act)
+    assert uav_lock_number(design=stiff) == pytest.approx(0.25 * uav_lock_number(), rel=1e-12)
 
 
 def test_design_is_validated():

@@ -7,6 +7,7 @@ import math
 import re
 
 import pytest
+from click.testing import CliRunner
 
 from lftid.benchmarks.uav_study import (
     METHODS,
@@ -20,15 +21,42 @@ from lftid.benchmarks.uav_study import (
     classify,
     run_study,
 )
+from lftid.cli import cli
 
 CELL = re.compile(r"^(\d+(\*[a-z]*)?|[DMLSFE])$")
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def demo(tmp_path_factory):
+    """`lftid demo --quick --json`, run once for every test of this module."""
     out = tmp_path_factory.mktemp("uav-study")
-    res = run_study(out, quick=True, quiet=True)
+    result = CliRunner().invoke(cli, ["demo", "--quick", "--out", str(out), "--json"],
+                                catch_exceptions=False)
+    return out, result
+
+
+@pytest.fixture(scope="module")
+def study(demo):
+    out, result = demo
+    assert result.exit_code == 0, result.stderr
+    res = json.loads((out / "results.json").read_text(),
+                     parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     return out, res
+
+
+def test_the_demo_command_prints_one_json_document(demo, study):
+    # stdout is exactly one JSON document (the study's own tables are not
+    # printed), and it agrees with the report folder
+    out, result = demo
+    doc = json.loads(result.stdout)
+    methods = {"ql2", "tangent-hyperbolas", "kogan"}
+    assert doc["study"] == "uav" and doc["quick"] and doc["converged"]
+    assert doc["truth_start"] == {m: "truth" for m in methods}
+    assert set(doc["table4"]["ours"]) == methods and len(doc["table4"]["be0"]) == 8
+    assert doc["table4"]["ours"] == study[1]["table4"]["paper_grid"]["ours"]
+    for name in ("report.md", "results.json", "map_plain.png"):
+        assert (out / name).is_file()
+    assert doc["report"] == str(out / "report.md")
 
 
 def test_the_report_folder(study):
@@ -52,10 +80,7 @@ def test_the_report_folder(study):
     for heading in ("Table 2", "Table 3", "Table 4", "Globalization aids",
                     "initial state known", "conclusions"):
         assert heading in report
-    # results.json is strict JSON (no NaN) and is what run_study returned.
-    doc = json.loads((out / "results.json").read_text(),
-                     parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
-    assert doc == res and doc["quick"] is True
+    assert res["quick"] is True
 
 
 def test_the_data_and_the_responses(study):
@@ -81,13 +106,13 @@ def test_table2_and_the_initial_condition_sets(study):
     assert all(s.startswith("xi") for s in sets["2"])
     modal = [r["component"] for r in ranked if r["component"].startswith("xi")]
     assert sets["2"] == modal[:6]
-    assert sets["3"] == [sets["2"][0], *sets["2"][3:]]  # the 2nd and 3rd dropped, as the paper
+    assert sets["3"] == res["set3_choice"]["chosen"]  # by Rcond: see the test below
 
 
 def test_table3(study):
     _, res = study
     t3 = res["table3"]["sets"]
-    assert set(t3) == {"1", "2", "3", "auto"}
+    assert {"1", "2", "3", "auto"} <= set(t3) <= {"1", "2", "3", "3_paper_rule", "auto"}
     for key, row in t3.items():
         assert row["states"] == (res["ic_sets"].get(key) or row["states"])
         for k in ("th1", "th2", "be", "J/N", "rcond_V1", "rcond_V1_scaled"):
@@ -176,23 +201,26 @@ def test_with_the_initial_state_known_the_correct_solution_is_the_truth(study):
         assert got["met"] == (hits == len(be_paper) and frac >= 0.9)
 
 
-def test_ic_set_3_has_a_solution_that_fits_better_than_the_one_near_the_truth(study, tmp_path):
-    """The README's reason why issue 9's target is judged with x0 known (adaptive solver)."""
+def test_the_correct_solution_and_its_cost_hold_under_an_adaptive_solver(study, tmp_path):
+    """The check the study applies to a solution that fits better than the correct one.
+
+    Re-simulated by DOP853 (rtol 1e-11) from its own refined initial states, the
+    correct set-3 solution has the J/N of Table 3 (the estimator's fixed grid), and a
+    start at the true parameters refines to that solution.
+    """
     _, res = study
     st = _Study(tmp_path, StudySettings.quick(), quiet=True)
     _build(st)
     _data(st)
     st.results["ic_sets"] = res["ic_sets"]
-    truth = res["model"]["truth"]
-    # near the mode-swapped point the full demo's runs reach (th about 0.92, 0.53 th_true)
-    start = {"id": "a", "params": {"th1": 0.92 * truth["th1"], "th2": 0.53 * truth["th2"],
-                                   "be": 8.0}}
-    check = _adaptive_check(st, res["table4"]["correct_solution"], start)
+    correct = res["table4"]["correct_solution"]
+    check = _adaptive_check(st, correct, {"id": "truth", "params": res["model"]["truth"]})
     assert check["correct"] == pytest.approx(res["table3"]["sets"]["3"]["J/N"], rel=1e-3)
-    assert check["other_params"]["th2"] == pytest.approx(0.53 * truth["th2"], rel=0.05)
-    assert check["other"] < 0.2 * check["correct"]
+    assert check["other_params"] == pytest.approx(correct, rel=1e-4)
+    assert check["other"] == pytest.approx(check["correct"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_a_killed_demo_resumes_without_repeating_finished_runs(study, tmp_path):
     """SIGKILL `lftid demo --quick` during its first sweep, then resume in-process."""
     import os
@@ -271,3 +299,97 @@ def test_settings_are_checked():
         StudySettings(be_line=(1.0, 2.0))
     with pytest.raises(ValueError, match="aids"):
         StudySettings(aids=("nonsense",))
+
+
+#: Keys of results.json before Table 1, flutter and the set-3 choice were added;
+#: users' scripts read them, so they stay (lower_solution_check is conditional).
+KEYS_BEFORE = {"model", "responses", "data", "table2", "ic_sets", "table3", "other_solutions",
+               "table4", "aids", "maps", "runs", "known_x0", "histories", "verdict",
+               "timings", "notes", "figures", "settings", "quick", "runs_read_back"}
+
+
+def test_results_keep_their_keys_and_add_table1_and_flutter(study):
+    _, res = study
+    assert KEYS_BEFORE <= set(res)
+    assert {"table1", "flutter", "set3_choice"} <= set(res)
+    assert {"n_states", "states", "parameters", "truth", "V", "frequencies_hz"} <= \
+        set(res["model"])
+    assert {"n_samples", "duration", "mean_square", "paper_mean_square", "x0"} <= \
+        set(res["data"])
+
+
+def test_table1_and_the_flutter_point(study):
+    _, res = study
+    t1 = res["table1"]
+    assert [r["mode"] for r in t1] == list(range(1, 15))
+    assert [r["frequency_hz"] for r in t1] == pytest.approx(res["model"]["frequencies_hz"])
+    assert t1[0]["paper_description"] == "Heave" and t1[8]["paper_description"].startswith(
+        "Third wing bending")
+    fl = res["flutter"]
+    assert fl["paper"] == {"speed": 39.8, "frequency_hz": 37.6}
+    for key in ("pk", "state_space"):
+        # below the study's 45 m/s, and the mechanism of the paper: mode 9, near 37 Hz
+        assert 30.0 < fl[key]["speed"] < res["model"]["V"]
+        assert fl[key]["frequency_hz"] == pytest.approx(t1[8]["frequency_hz"], rel=0.1)
+    assert fl["pk"]["speed"] == pytest.approx(fl["state_space"]["speed"], rel=0.03)
+
+
+def test_table2_parameter_rows_in_both_forms(study):
+    _, res = study
+    forms = res["table2"]["parameter_forms"]
+    sup = {r["component"]: r["sup_norm"] for r in res["table2"]["ranked"]}
+    guess = res["table2"]["guess"]
+    for r in forms["rows"]:
+        assert r["per_unit"] == pytest.approx(sup[r["parameter"]])
+        assert r["per_relative"] == pytest.approx(abs(guess[r["parameter"]]) * r["per_unit"])
+    # the form chosen is the one nearer the paper's th rows, recomputed here
+    dist = {k: max(abs(math.log10(r["paper"] / r[k])) for r in forms["rows"]
+                   if r["parameter"] != "be") for k in ("per_unit", "per_relative")}
+    assert forms["paper_form"] == min(dist, key=dist.get)
+    ranked = [r["sup_norm"] for r in forms["ranked_paper_form"]]
+    assert ranked == sorted(ranked, reverse=True) and len(ranked) == 41
+
+
+def test_set_3_is_the_best_conditioned_four_of_set_2(study):
+    _, res = study
+    choice, sets = res["set3_choice"], res["ic_sets"]
+    cands = choice["candidates"]
+    assert len(cands) == math.comb(6, 4)
+    assert all(set(c["states"]) <= set(sets["2"]) and len(c["states"]) == 4 for c in cands)
+    best = max(cands, key=lambda c: c["rcond_scaled"])
+    assert sets["3"] == best["states"] == choice["chosen"]
+    assert choice["paper_rule"] == [sets["2"][0], *sets["2"][3:]]
+    if choice["paper_rule"] != sets["3"]:
+        assert sets["3_paper_rule"] == choice["paper_rule"]
+    # J/N is also given relative to the data's mean square
+    ms = res["data"]["mean_square"]
+    for row in res["table3"]["sets"].values():
+        assert row["J/N_relative"] == pytest.approx(row["J/N"] / ms)
+
+
+def test_table4_counts_are_consistent(study):
+    _, res = study
+    for r in res["runs"]:
+        if r["status"] != "converged":
+            continue
+        if r["method"] == "ql2":
+            assert r["steps"] == r["iterations"]
+        else:  # two steps an iteration; the last may stop after its first step
+            assert 2 * r["iterations"] - 1 <= r["steps"] <= 2 * r["iterations"]
+        assert r["n_simulations"] >= 1 and r["wall_time"] > 0
+    by_count = res["verdict"]["paper_grid"]["by_count"]
+    assert set(by_count) == {"steps", "iterations", "n_simulations", "wall_time"}
+    assert by_count["steps"]["claims"] == res["verdict"]["paper_grid"]["claims"]
+
+
+def test_the_limit_cycle_against_be(study):
+    _, res = study
+    lco = res["responses"]["lco"]
+    rows = lco["rows"]
+    assert [r["be"] for r in rows] == pytest.approx(
+        [f * res["model"]["truth"]["be"] for f in res["settings"]["lco_be_factors"]])
+    # more damping, a smaller cycle (harmonic balance: amplitude ~ be^-1/2)
+    amps = [r["rotation_amplitude"] for r in rows]
+    assert amps == sorted(amps, reverse=True) and lco["log_slope"] < 0
+    v = res["responses"]["linear"]["verdict"]
+    assert set(v.values()) <= {"holds", "does not hold", "partly"}

@@ -118,19 +118,7 @@ def test_console_script_in_a_subprocess(tmp_path):
 # -- every command on the built-in example ---------------------------------------------------
 
 
-def test_demo(tmp_path):
-    # The UAV study, quick version: stdout is exactly one JSON document (the
-    # study's own tables are not printed), the report folder is written.
-    res = run("demo", "--quick", "--out", tmp_path / "demo", "--json")
-    assert res.exit_code == 0, res.stderr
-    doc = json.loads(res.stdout)
-    methods = {"ql2", "tangent-hyperbolas", "kogan"}
-    assert doc["study"] == "uav" and doc["quick"] and doc["converged"]
-    assert doc["truth_start"] == {m: "truth" for m in methods}
-    assert set(doc["table4"]["ours"]) == methods and len(doc["table4"]["be0"]) == 8
-    for name in ("report.md", "results.json", "map_plain.png"):
-        assert (tmp_path / "demo" / name).is_file()
-    assert doc["report"] == str(tmp_path / "demo" / "report.md")
+# `lftid demo --quick` is tested with the study, in tests/benchmarks/test_uav_study.py.
 
 
 def test_demo_cubic(tmp_path):

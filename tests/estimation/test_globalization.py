@@ -47,8 +47,9 @@ def test_a_plain_step_within_the_tolerance_converges_although_its_merit_rises():
     """At the minimum the re-simulated cost only shows round-off; backtracking used to stall.
 
     The generic UAV with its data's initial state given, from th = 0.8 th_true,
-    be = 3 (a start of the demo's map): the last tangent-hyperbolas step changes be
-    by 2e-8 and raises the re-simulated J/N from 3.6109e-22 to 3.6122e-22.
+    be = 0.3 be_true (a start of the demo's map). Found on the model with be_true =
+    10 N m s^3, where the last tangent-hyperbolas step changed be by 2e-8 and raised
+    the re-simulated J/N from 3.6109e-22 to 3.6122e-22.
     """
     from lftid.benchmarks.generic_uav import generic_uav
 
@@ -60,7 +61,7 @@ def test_a_plain_step_within_the_tolerance_converges_although_its_merit_rises():
 
     x0 = 0.02 * simulate(m, truth, None, step(np.linspace(0, 0.01, 21))).x[-1]
     data = simulate(m, truth, x0, step(np.linspace(0, 0.05, 101))).to_record()
-    guess = {"th1": 0.8046 * truth["th1"], "th2": 0.8046 * truth["th2"], "be": 3.0}
+    guess = {"th1": 0.8046 * truth["th1"], "th2": 0.8046 * truth["th2"], "be": 0.3 * truth["be"]}
     opts = dict(x0=x0, estimate_x0=[], method="tangent-hyperbolas", max_steps=50, tol=1e-3)
     plain = estimate(m, data, guess, **opts)
     assert plain.converged

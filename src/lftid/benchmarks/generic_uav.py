@@ -6,11 +6,16 @@ builds an open equivalent with :mod:`lftid.ase`, every number in
 :class:`UAVDesign` (``docs/generic_uav.md`` tabulates them):
 
 * the right half of the aircraft as a beam-stick model: a 4.32 m fuselage
-  beam on the plane of symmetry carrying lumped masses, a straight wing of
-  4.0 m half-span and 0.55 m chord (a stiff inner panel that carries fuel, a
-  light outer panel with a leading-edge balance, a tip pod), an aileron on
-  the outer panel, a horizontal tail with an elevator; symmetric boundary
-  conditions on the plane of symmetry, about 152 kg;
+  beam on the plane of symmetry carrying lumped masses, a straight high
+  wing of 4.0 m half-span and 0.55 m chord whose elastic axis lies
+  ``wing_height`` (0.3 m) above the fuselage beam, joined to it by a rigid
+  link at the root (a stiff inner panel that carries fuel, a light outer
+  panel with a leading-edge balance, a tip pod), an aileron on the outer
+  panel, a horizontal tail with an elevator; symmetric boundary conditions
+  on the plane of symmetry, about 152 kg. The wing's height is what makes
+  its fore-and-aft modes visible to the pitch-rate sensor: a fore-aft shear
+  at the wing root, 0.3 m above the fuselage's axis, pitches the fuselage
+  (with the wing in the fuselage's plane the two motions decouple exactly);
 * the aileron is rigid in torsion and hinged to every wing node it spans;
   the actuator is a rotational spring in its inboard hinge, the other hinge
   points are free to rotate about the hinge line and rigid otherwise (the
@@ -25,12 +30,21 @@ builds an open equivalent with :mod:`lftid.ase`, every number in
 * the cubic hinge damper ``q = be p^3`` on the relative rotation rate of
   the actuator hinge (eqs. 45-46).
 
-Tuned like the paper's model: at Mach 0 and sea level the open loop has a
+Tuned like the paper's model: the 14 modes come in the order and with the
+names of the paper's Table 1 (:data:`MODE_DESCRIPTIONS`,
+:data:`UAV_MODE_FREQUENCIES_HZ`); at Mach 0 and sea level the open loop has a
 control-surface flutter between the aileron mode (mode 8) and the third
-wing-bending mode (mode 9) near 40 m/s and 36 Hz; at 45 m/s the linear
+wing-bending mode (mode 9) at 40 m/s and 36 Hz; at 45 m/s the linear
 plant is unstable and the cubic damper turns the instability into a limit
 cycle. The unknowns are ``th1 = A(22, 8)`` and ``th2 = A(23, 9)`` (1-based;
 the 8th and 9th diagonal elements of ``-MhhB^-1 KhhB``) and ``be``.
+
+The damper's true ``be`` is 0.01 N m s^3, the paper's 10 read in NASTRAN's
+mm-tonne-s units (N mm s^3): with it the damper moment at the actuator's
+peak commanded hinge rate is about twice the actuator's authority
+(:func:`uav_lock_number`), while ``be = 10 N m s^3`` would be two
+thousand times it and lock the aileron to the wing (``docs/generic_uav.md``,
+"The hinge damper: units and the lock number").
 
 Axes and units: SI; x aft from the nose, y along the right wing, z up;
 ``ry`` is nose-up pitch, a hinge rotation about +y moves the trailing edge
@@ -46,9 +60,11 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+import scipy.optimize
+import scipy.signal
 
 from lftid.ase.aero import GeneralizedAeroForces, Strip, StripTheory
-from lftid.ase.assembly import ASEModel, Link, Sensor, aeroservoelastic_model
+from lftid.ase.assembly import EQ44_DEN, EQ44_NUM, ASEModel, Link, Sensor, aeroservoelastic_model
 from lftid.ase.flutter import FlutterResult, flutter, pk_flutter
 from lftid.ase.modal import ModalModel, ModeShapes
 from lftid.ase.rfa import RFAResult, fit_rfa
@@ -58,16 +74,22 @@ from lftid.models.nonlinear import Cubic, Linear
 
 __all__ = [
     "MODE_DESCRIPTIONS",
+    "PAPER_MODE_NAMES",
     "UAV_BE_TRUE",
     "UAV_FLUTTER_MODES",
+    "UAV_MODE_FREQUENCIES_HZ",
     "UAV_REDUCED_FREQUENCIES",
     "UAV_RFA_LAGS",
     "GenericUAV",
+    "HingeLock",
     "UAVDesign",
     "UAVStructure",
+    "actuator_peak_rate",
     "generic_uav",
     "uav_aerodynamics",
     "uav_flutter",
+    "uav_hinge_lock",
+    "uav_lock_number",
     "uav_mass_properties",
     "uav_mode_table",
     "uav_modes",
@@ -84,24 +106,54 @@ UAV_REDUCED_FREQUENCIES: tuple[float, ...] = (
 )
 
 #: Lag constants ``gamma`` (``R = -diag(gamma)``) of the 7-state minimum-state
-#: approximation: geometrically spaced from 0.03 to 0.5. The optimised roots
-#: (``uav_rfa(optimize_lags=True)``, about a minute) come in near-equal pairs
-#: (0.059, 0.065, 0.137, 0.147, 0.28, 0.32, 0.33), an ill-conditioned
-#: realisation, and lower the largest fit error only from 0.76 % to 0.72 %
-#: of the largest ``|Q|``; with these fixed roots building the model takes
-#: about a second.
-UAV_RFA_LAGS: tuple[float, ...] = (0.03, 0.0480, 0.0766, 0.1225, 0.1957, 0.3129, 0.5)
+#: approximation: geometrically spaced from 0.035 to 0.5. Stored, so that
+#: building the model fits only ``D`` and ``E`` (about a second; the
+#: optimised roots, ``uav_rfa(optimize_lags=True)``, take about a minute and
+#: come in near-equal pairs, an ill-conditioned realisation). The smallest
+#: root is not lower because the fit then leaves a spurious unstable real
+#: root in the rigid-body dynamics: with 0.03 (the set used before the stiff
+#: inner panel) a root ``s = 0.0048 V / b`` at every speed, an artefact of
+#: the approximation; from 0.035 up the model's only instabilities below 80
+#: m/s are the flutter (``docs/generic_uav.md``, "Flutter").
+UAV_RFA_LAGS: tuple[float, ...] = (0.035, 0.0545, 0.0849, 0.1323, 0.2061, 0.321, 0.5)
 
-#: True value of the cubic hinge-damping coefficient ``be`` [N m s^3] (eq. 45).
-UAV_BE_TRUE = 10.0
+#: True value of the cubic hinge-damping coefficient ``be`` [N m s^3] (eq. 45):
+#: the paper's ``be = 10`` read in N mm s^3 (NASTRAN's mm-tonne-s units; a
+#: rotation rate has no length unit, so only the moment scales, by 1000).
+#: Its lock number (:func:`uav_lock_number`) is about 2: the damper resists
+#: the commanded hinge motion without freezing it, whereas 10 N m s^3 gives
+#: about 2000 and locks the aileron to the wing.
+UAV_BE_TRUE = 0.01
 
 #: 0-based indices of the two modes in the flutter mechanism: the aileron
 #: mode and the third wing-bending mode (the paper's modes 8 and 9).
 UAV_FLUTTER_MODES: tuple[int, int] = (7, 8)
 
-#: What the 14 modes of the default design are, in order (the paper's
-#: Table 1); ``docs/generic_uav.md`` lists them with their frequencies and
-#: kinetic-energy shares, and the tests check the ones that matter.
+#: The paper's Table 1, mode by mode.
+PAPER_MODE_NAMES: tuple[str, ...] = (
+    "Heave",
+    "Pitch",
+    "First wing bending",
+    "First wing fore and aft",
+    "Second wing bending",
+    "First wing torsion",
+    "Fuselage bending",
+    "Aileron bending",
+    "Third wing bending with aileron rotation",
+    "Second wing fore and aft with aileron torsion",
+    "Tail bending",
+    "Tail torsion",
+    "Fourth wing bending with aileron torsion",
+    "Second wing torsion",
+)
+
+#: What the 14 modes of the default design are, in order: the paper's Table 1
+#: (:data:`PAPER_MODE_NAMES`) as far as a beam-stick model allows. Our aileron
+#: is rigid in torsion and bending (one rotation shared by its hinges), so
+#: mode 8 is its rotation on the actuator spring rather than "aileron
+#: bending", and modes 10 and 13 carry no aileron torsion.
+#: ``docs/generic_uav.md`` lists them with their frequencies and
+#: kinetic-energy shares; the tests check each name against the shares.
 MODE_DESCRIPTIONS: tuple[str, ...] = (
     "Heave (rigid)",
     "Pitch (rigid, about the centre of gravity)",
@@ -109,14 +161,24 @@ MODE_DESCRIPTIONS: tuple[str, ...] = (
     "First wing fore and aft",
     "Second wing bending",
     "First wing torsion with aileron rotation",
-    "Fuselage bending with tail and aileron",
+    "Fuselage bending with tail bending",
     "Aileron rotation on the actuator spring, with wing torsion",
     "Third wing bending with aileron rotation",
     "Second wing fore and aft",
-    "Tail bending and torsion with fuselage bending",
-    "Second wing torsion",
-    "Tail torsion and bending",
-    "Fourth wing bending",
+    "Tail bending with fuselage bending",
+    "Tail torsion",
+    "Fourth wing bending with wing torsion",
+    "Second wing torsion with wing bending",
+)
+
+#: Natural frequencies of the 14 modes of the default design [Hz], as
+#: computed by :func:`uav_modes` and documented in ``docs/generic_uav.md``
+#: (4 significant digits; the tests hold the computed ones to 0.5 %). The
+#: paper gives no frequencies; its ``th1, th2`` imply about 29.6 and 37.3 Hz
+#: for modes 8 and 9 (``sqrt(-th) / 2 pi``, aerodynamic stiffness included).
+UAV_MODE_FREQUENCIES_HZ: tuple[float, ...] = (
+    0.0, 0.0, 3.484, 10.84, 13.37, 24.24, 29.69, 32.60, 37.65, 42.04, 50.34, 68.51, 76.28,
+    83.02,
 )
 
 
@@ -172,6 +234,14 @@ class UAVDesign:
         Of the section about the elastic axis [m].
     wing_EA : float
         Axial (spanwise) stiffness [N].
+    wing_height : float
+        Height of the wing's elastic axis (and of the aileron's hinge line)
+        above the fuselage beam [m]: a high wing, joined to the fuselage by a
+        rigid link at the root. It couples the wing's fore-and-aft bending
+        into the fuselage's pitch, so that the fore-aft modes are seen by the
+        pitch-rate sensor as in the paper's Table 2; 0 puts the wing in the
+        fuselage's plane, where in-plane and out-of-plane motions decouple
+        exactly.
     tip_pod_mass, tip_pod_inertia : float
         Wing-tip pod on the elastic axis [kg], its inertias [kg m^2].
     aileron_span : (float, float)
@@ -224,10 +294,15 @@ class UAVDesign:
     wing_elements: int = 16
     wing_break: float = 2.0
     inner_EI: float = 1.0e5
-    outer_EI: float = 8.0e3
+    # 8.5e3 puts the third bending mode at 37.6 Hz (the paper's flutter
+    # frequency) and the flutter at 40 m/s; 8.0e3 gave 36.9 Hz and 39 m/s.
+    outer_EI: float = 8.5e3
     inner_EI_chordwise: float = 1.0e6
     outer_EI_chordwise: float = 8.0e4
-    inner_GJ: float = 3.0e4
+    # A closed wing box (GJ about 1.5 EI): keeps the inner panel's torsion,
+    # the second wing torsion, above the fourth bending mode (Table 1's
+    # modes 13, 14); 3e4 put it at 52 Hz, between the tail modes.
+    inner_GJ: float = 1.5e5
     outer_GJ: float = 4.0e3
     inner_mass_per_length: float = 10.0
     outer_mass_per_length: float = 2.5
@@ -235,6 +310,9 @@ class UAVDesign:
     outer_cg_offset: float = -0.08
     wing_radius_of_gyration: float = 0.14
     wing_EA: float = 5.0e7
+    # A high wing on a fuselage some 0.6 m deep: couples the fore-aft modes
+    # into pitch (Table 2 ranks xi10 among the most sensitive states).
+    wing_height: float = 0.3
     tip_pod_mass: float = 2.5
     tip_pod_inertia: float = 0.005
     aileron_span: tuple[float, float] = (2.5, 3.5)
@@ -251,7 +329,9 @@ class UAVDesign:
     tail_elements: int = 4
     tail_EI: float = 1.4e4
     tail_EI_chordwise: float = 8.0e4
-    tail_GJ: float = 1.6e3
+    # Separates tail torsion (68.5 Hz) from tail bending (50.3 Hz), Table
+    # 1's modes 11 and 12; 1.6e3 mixed them into two bending-torsion modes.
+    tail_GJ: float = 2.4e3
     tail_mass_per_length: float = 2.5
     tail_radius_of_gyration: float = 0.10
     elevator_mass_per_length: float = 0.6
@@ -288,8 +368,10 @@ class UAVDesign:
 class UAVStructure(Structure):
     """The beam-stick model of :class:`UAVDesign` (a :class:`~lftid.ase.structure.Structure`).
 
-    Node names: fuselage ``f0 .. f11`` (``f4`` is the wing root on the
-    elastic axis), wing ``w1 .. w16`` on the elastic axis, aileron ``a<i>``
+    Node names: fuselage ``f0 .. f11`` (``f4`` is under the wing's elastic
+    axis), wing ``w0 .. w16`` on the elastic axis (``w0``, the root, on the
+    plane of symmetry ``wing_height`` above ``f4``, rigidly linked to it),
+    aileron ``a<i>``
     on the hinge line next to wing node ``w<i>``, tail ``t1 .. t4``
     (``t0`` is the fuselage node at the tail's elastic axis), elevator
     ``e0 .. e4``. Hinges ``"aileron"`` (the control surface; spring in the
@@ -299,7 +381,8 @@ class UAVStructure(Structure):
     ----------
     design : UAVDesign
     fuselage_nodes, wing_nodes, aileron_nodes, tail_nodes, elevator_nodes : tuple of str
-        ``wing_nodes[0]`` and ``tail_nodes[0]`` are fuselage nodes (the roots).
+        ``wing_nodes[0]`` is the wing root ``w0`` (a slave of the rigid link
+        to the fuselage), ``tail_nodes[0]`` a fuselage node (the tail's root).
     wing_stations, tail_stations : ndarray
         Spanwise positions of the wing and tail nodes [m].
     actuator_hinge : (str, str)
@@ -330,10 +413,17 @@ class UAVStructure(Structure):
         for _, x, m in d.fuselage_masses:
             self.add_mass(fus[self._station(xs, x, "fuselage_masses")], m)
         self.fuselage_nodes = fus
-        # Wing on its elastic axis, rooted at the fuselage node there.
+        # Wing on its elastic axis, a height `wing_height` above the fuselage
+        # beam (a high wing): its root node `w0` rides on a rigid link from
+        # the fuselage node below it. The offset is what couples the wing's
+        # fore-and-aft bending into the fuselage's pitch (a fore-aft shear
+        # at the root acts `wing_height` above the fuselage's axis).
         ys = np.linspace(0.0, d.semispan, d.wing_elements + 1)
-        root = fus[self._station(xs, d.wing_x, "wing_x")]
-        wing = [root] + [self.add_node(f"w{i}", (d.wing_x, y, 0.0)) for i, y in
+        zw = d.wing_height
+        root_f = fus[self._station(xs, d.wing_x, "wing_x")]
+        root = self.add_node("w0", (d.wing_x, 0.0, zw))
+        self.add_rigid_link(root_f, root)
+        wing = [root] + [self.add_node(f"w{i}", (d.wing_x, y, zw)) for i, y in
                          enumerate(ys[1:], start=1)]
         for i in range(d.wing_elements):
             inner = ys[i + 1] <= d.wing_break + 1e-9
@@ -358,7 +448,7 @@ class UAVStructure(Structure):
         ail = []
         for k, i in enumerate(on):
             w = self._tributary(ys, on, k)
-            a = self.add_node(f"a{i}", (x_h, ys[i], 0.0))
+            a = self.add_node(f"a{i}", (x_h, ys[i], zw))
             self.add_hinge(wing[i], a, (0.0, 1.0, 0.0), name="aileron",
                            stiffness=d.actuator_stiffness if k == 0 else None)
             self.add_mass(a, d.aileron_mass_per_length * w, inertia=(0.0, I_cg * w, 0.0),
@@ -494,7 +584,7 @@ class UAVStructure(Structure):
     def node_table(self) -> list[dict[str, Any]]:
         """Nodes with their component and coordinates (for the documentation)."""
         comp = {}
-        for group, names in (("fuselage", self.fuselage_nodes), ("wing", self.wing_nodes[1:]),
+        for group, names in (("fuselage", self.fuselage_nodes), ("wing", self.wing_nodes),
                              ("aileron", self.aileron_nodes), ("tail", self.tail_nodes[1:]),
                              ("elevator", self.elevator_nodes)):
             for n in names:
@@ -534,24 +624,29 @@ class _Modes:
     modal: ModalModel
     mass: float
     x_cg: float
+    z_cg: float
     pitch_inertia: float
     energy: tuple[dict[str, float], ...]
 
 
 def _rigid_vectors(names: Sequence[str], coords: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Heave (uz = 1) and pitch about the origin (ry = 1, uz = -x, ux = z), shape (npts, 2)."""
-    R = np.zeros((len(names), 2))
+    """Heave, surge and pitch about the origin, shape (npts, 3).
+
+    Heave ``uz = 1``; surge ``ux = 1``; pitch ``ry = 1``, ``uz = -x``,
+    ``ux = z`` (nose-up rotation about the y axis through the origin).
+    """
+    R = np.zeros((len(names), 3))
     for j, nm in enumerate(names):
         if "." not in nm:
             continue  # hinge rotations: zero in a rigid motion
         node, dof = nm.split(".")
         x, _, z = coords[node]
         if dof == "uz":
-            R[j] = (1.0, -x)
+            R[j] = (1.0, 0.0, -x)
         elif dof == "ux":
-            R[j, 1] = z
+            R[j] = (0.0, 1.0, z)
         elif dof == "ry":
-            R[j, 1] = 1.0
+            R[j, 2] = 1.0
     return R
 
 
@@ -600,19 +695,26 @@ def _modes(design: UAVDesign) -> _Modes:
     lam = np.diag(raw.Khh).copy()
     nr = 3
     # The rigid subspace comes out of eigh in an arbitrary basis: express
-    # heave and pitch in it (exactly, they are rigid motions) and take the
-    # mass-orthonormal pair heave, pitch-about-the-CG; surge, which strip
-    # theory does not load, is what is left and is dropped.
+    # heave, surge and pitch in it (exactly, they are rigid motions) and take
+    # the mass-orthonormal pair heave, pitch-about-the-CG; surge, which strip
+    # theory does not load and the pitch-rate sensor does not see, is
+    # mass-orthogonal to both and is dropped.
     R = _rigid_vectors(pts.names, s.nodes)
     C, *_ = np.linalg.lstsq(H[:, :nr], R, rcond=None)
     resid = np.linalg.norm(H[:, :nr] @ C - R) / np.linalg.norm(R)
     if resid > 1e-6 or np.any(lam[:nr] > 1e-6 * lam[nr]):
         raise RuntimeError("the UAV structure does not have exactly three rigid-body modes.")
-    G = C.T @ C  # mass matrix of (heave, pitch about x = 0) = [[m, -S], [-S, I0]]
+    # Mass matrix of (heave, surge, pitch about the origin):
+    # [[m, 0, -m x_cg], [0, m, m z_cg], [-m x_cg, m z_cg, I0]].
+    G = C.T @ C
     mass = float(G[0, 0])
-    x_cg = float(-G[0, 1] / G[0, 0])
+    x_cg = float(-G[0, 2] / G[0, 0])
+    z_cg = float(G[1, 2] / G[1, 1])
     c_heave = C[:, 0] / np.sqrt(mass)
-    c_pitch = C[:, 1] - (G[0, 1] / G[0, 0]) * C[:, 0]  # Gram-Schmidt = pitch about the CG
+    # Gram-Schmidt against heave and surge = pitch about the centre of
+    # gravity (x_cg, z_cg); it is then mass-orthogonal to surge, which can
+    # be dropped exactly.
+    c_pitch = C[:, 2] + x_cg * C[:, 0] - z_cg * C[:, 1]
     I_cg = float(c_pitch @ c_pitch)
     c_pitch = c_pitch / np.sqrt(I_cg)
     Cr = np.column_stack([c_heave, c_pitch])
@@ -625,7 +727,7 @@ def _modes(design: UAVDesign) -> _Modes:
         mode_names=[f"mode{i + 1}" for i in range(n_keep)], control_names=("aileron",),
         points=shapes,
     )
-    return _Modes(modal, mass, x_cg, I_cg, _energy_groups(s, modal))
+    return _Modes(modal, mass, x_cg, z_cg, I_cg, _energy_groups(s, modal))
 
 
 def uav_modes(design: UAVDesign | None = None) -> ModalModel:
@@ -650,12 +752,13 @@ def uav_modes(design: UAVDesign | None = None) -> ModalModel:
 
 
 def uav_mass_properties(design: UAVDesign | None = None) -> dict[str, float]:
-    """Mass [kg], centre of gravity x [m] and pitch inertia about it [kg m^2] of the half UAV.
+    """Mass [kg], centre of gravity x, z [m] and pitch inertia about it [kg m^2] of the half UAV.
 
-    From the rigid-body modes of the finite-element model.
+    From the rigid-body modes of the finite-element model (``z_cg`` above
+    the fuselage beam: the high wing lifts it).
     """
     m = _modes(_design(design))
-    return {"mass": m.mass, "x_cg": m.x_cg, "pitch_inertia": m.pitch_inertia}
+    return {"mass": m.mass, "x_cg": m.x_cg, "z_cg": m.z_cg, "pitch_inertia": m.pitch_inertia}
 
 
 def uav_mode_table(design: UAVDesign | None = None) -> list[dict[str, Any]]:
@@ -800,6 +903,129 @@ def uav_flutter(
     raise ValueError(f"`method` must be 'pk' or 'state-space'; got {method!r}.")
 
 
+# -------------------------------------------------------------- the lock number
+
+
+def actuator_peak_rate(u0: float = 0.1) -> float:
+    """Peak commanded hinge rate ``max |dc'|`` of the eq. 44 actuator's step response [rad/s].
+
+    The actuator output's rate for a step command ``u0`` is ``u0 g(t)`` with
+    ``g`` the impulse response of eq. 44, ``g(t) = sum_i r_i exp(p_i t)``
+    (residues ``r_i`` at the poles ``p_i``). Its largest magnitude is found
+    on a fine grid over the response's life and refined to a root of
+    ``g'(t) = sum_i r_i p_i exp(p_i t)``.
+
+    Parameters
+    ----------
+    u0 : float
+        Step command [rad].
+
+    Returns
+    -------
+    float
+        ``max_t |dc'(t)|`` [rad/s] (about 93.4 |u0| 1/s).
+    """
+    u0 = float(u0)
+    if not np.isfinite(u0):
+        raise ValueError(f"`u0` must be finite; got {u0}.")
+    r, p, _ = scipy.signal.residue(EQ44_NUM, EQ44_DEN)
+    tau = 1.0 / np.min(np.abs(p.real))  # slowest time constant [s]
+
+    def g(t: np.ndarray | float) -> np.ndarray:
+        return np.real(np.sum(r * np.exp(np.multiply.outer(t, p)), axis=-1))
+
+    def dg(t: float) -> float:
+        return float(np.real(np.sum(r * p * np.exp(p * t))))
+
+    t = np.linspace(0.0, 20.0 * tau, 20001)
+    k = int(np.argmax(np.abs(g(t))))
+    if 0 < k < t.size - 1:
+        t_peak = scipy.optimize.brentq(dg, t[k - 1], t[k + 1], xtol=1e-14)
+    else:  # the grid's end: no interior extremum to refine
+        t_peak = t[k]
+    return abs(u0) * float(abs(g(t_peak)))
+
+
+@dataclass(frozen=True)
+class HingeLock:
+    """How hard the cubic hinge damper holds the aileron (see :func:`uav_hinge_lock`).
+
+    Attributes
+    ----------
+    be : float
+        Damper coefficient [N m s^3].
+    u0 : float
+        Actuator step command [rad].
+    peak_rate : float
+        Peak commanded hinge rate ``max |dc'|`` of the actuator's step
+        response [rad/s].
+    damper_moment : float
+        ``be peak_rate^3`` [N m].
+    authority : float
+        The actuator's authority ``k_act |u0|``, the moment of its spring at
+        the commanded deflection [N m].
+    number : float
+        The lock number ``damper_moment / authority``.
+    """
+
+    be: float
+    u0: float
+    peak_rate: float
+    damper_moment: float
+    authority: float
+    number: float
+
+
+def uav_hinge_lock(
+    be: float | None = None, u0: float = 0.1, design: UAVDesign | None = None
+) -> HingeLock:
+    """Lock number of the cubic hinge damper and its pieces.
+
+    ``L = be max|dc'|^3 / (k_act |u0|)``: the damper's moment at the peak
+    hinge rate the actuator commands for a step ``u0`` (eq. 44), over the
+    moment the actuator's spring ``k_act`` can apply at that deflection.
+    ``L << 1``: the damper barely acts; ``L`` of order 1: it shapes the
+    hinge motion (the paper's LCO); ``L >> 1``: the damper wins, the hinge
+    cannot follow the command and the aileron moves with the wing.
+
+    Parameters
+    ----------
+    be : float, optional
+        [N m s^3]; default :data:`UAV_BE_TRUE`.
+    u0 : float
+        Step command [rad] (the paper's 0.1).
+    design : UAVDesign, optional
+        For ``actuator_stiffness`` [N m/rad].
+
+    Returns
+    -------
+    HingeLock
+    """
+    d = _design(design)
+    be = UAV_BE_TRUE if be is None else float(be)
+    if not (np.isfinite(be) and be >= 0.0):
+        raise ValueError(f"`be` must be finite and non-negative; got {be}.")
+    u0 = float(u0)
+    if not (np.isfinite(u0) and u0 != 0.0):
+        raise ValueError(f"`u0` must be finite and non-zero; got {u0}.")
+    rate = actuator_peak_rate(u0)
+    moment = be * rate**3
+    authority = d.actuator_stiffness * abs(u0)
+    return HingeLock(be=be, u0=u0, peak_rate=rate, damper_moment=moment, authority=authority,
+                     number=moment / authority)
+
+
+def uav_lock_number(
+    be: float | None = None, u0: float = 0.1, design: UAVDesign | None = None
+) -> float:
+    """The lock number ``be max|dc'|^3 / (k_act |u0|)`` (:func:`uav_hinge_lock`).
+
+    About 2 for the shipped ``be = 0.01 N m s^3`` and a 0.1 rad step; about
+    2000 for ``be = 10 N m s^3``.
+    """
+    return uav_hinge_lock(be, u0, design).number
+
+
 # ------------------------------------------------------------------------- the model
 
 
@@ -906,6 +1132,19 @@ class GenericUAV:
         hw, cw = self.modal.points[f"{w_node}.ry"]
         n = self.modal.n_modes
         return x[..., :n] @ (ha - hw) + x[..., self.lft.state_names.index("dc")] * (ca - cw)[0]
+
+    def lock_number(self, u0: float = 0.1) -> float:
+        """Lock number of this model's cubic damper at its true ``be`` (:func:`uav_lock_number`).
+
+        Raises
+        ------
+        ValueError
+            Without a cubic damper (the number is defined for ``q = be p^3``).
+        """
+        if self.damping != "cubic":
+            raise ValueError("the lock number is defined for the cubic damper; this model has "
+                             f"damping={self.damping!r}.")
+        return uav_lock_number(self.true_parameters["be"], u0, self.design)
 
     def eigenvalues(self) -> np.ndarray:
         """Eigenvalues of the linear plant ``A`` at the model's speed [1/s] (damper open)."""

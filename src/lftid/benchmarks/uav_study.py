@@ -19,10 +19,10 @@ report folder (``report.md`` with tables and PNG figures, ``results.json``):
    guesses of ``be`` (the paper's grid and a finer one) at
    ``th = 1.5 th_true`` and initial-condition set 3; maps of the outcome over
    a two-dimensional grid of guesses; the same with the globalization aids
-   of :mod:`lftid.estimation.globalization` (issue 9);
+   of :mod:`lftid.estimation.globalization`;
    the aids again with the data's initial state given and none estimated
    (``known_x0``): on our data IC set 3 has a solution that fits better
-   than the one near the truth, so issue 9's target ("reaches the truth")
+   than the one near the truth, so the globalization target ("reaches the truth")
    is judged where the truth is the least-squares solution;
 6. Figs. 9-10: iteration histories;
 7. the paper's Table 4 beside ours, and whether its conclusions hold here,
@@ -44,7 +44,7 @@ stalled, singular, failed).
 The two-dimensional map varies ``th1`` and ``th2`` by one common factor
 (the paper's guess is ``th0 = 1.5 th_true``, one factor on the vector)
 against ``be``, both log-spaced; its default range, 0.3x-3x for ``th`` and
-0.3x-5x for ``be``, holds issue 9's 0.3x-3x and the paper's be grid.
+0.3x-5x for ``be``, holds the globalization target's 0.3x-3x and the paper's be grid.
 
 The many independent estimations run on Dask through
 :func:`lftid.analysis.sweep.sweep`, on a small local cluster (two worker
@@ -55,6 +55,7 @@ threads would not run in parallel).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import logging
 import math
@@ -70,6 +71,8 @@ from typing import Any
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from ..analysis.identifiability import sensitivity
 from ..analysis.sweep import ConvergenceMap, SweepTask, kept_environment, sweep
@@ -80,13 +83,25 @@ from ..io.atomic import atomic_write_text
 from ..record import Record
 from ..report.plots import plot_convergence_map, plot_sensitivity, save_png
 from ..simulate import simulate
-from .generic_uav import GenericUAV, generic_uav
+from .generic_uav import (
+    PAPER_MODE_NAMES,
+    UAV_BE_TRUE,
+    GenericUAV,
+    generic_uav,
+    uav_flutter,
+    uav_hinge_lock,
+    uav_lock_number,
+    uav_mode_table,
+)
 
 __all__ = [
     "AIDS",
     "FINE_CONTINUATION",
     "METHODS",
+    "PAPER_BE_UNIT",
+    "PAPER_FLUTTER",
     "PAPER_MEAN_SQUARE",
+    "PAPER_TABLE1",
     "PAPER_TABLE2",
     "PAPER_TABLE3",
     "PAPER_TABLE4",
@@ -104,24 +119,47 @@ _SHORT = {"ql2": "QL2", "tangent-hyperbolas": "TH", "kogan": "Kogan"}
 #: window's solution: 20 steps at most.
 FINE_CONTINUATION = Continuation((0.1, 0.2, 0.35, 0.5, 0.75, 1.0), max_steps=20)
 
-#: Globalization aids (issue 9) as keyword arguments of :func:`lftid.estimate`.
+#: Bounds of the "+bounds" aids on ``be`` [N m s^3]: the hinge damping must
+#: dissipate (be > 0), and an upper limit of 6 be_true keeps the cubic damper's
+#: stiffness within the fixed grid's reach.
+BE_BOUNDS: tuple[float, float] = (1e-4 * UAV_BE_TRUE, 6.0 * UAV_BE_TRUE)
+
+#: The paper's be [N m s^3 as printed] per our be [N m s^3]: the paper's
+#: be = 10 read in NASTRAN's mm-tonne-s units is 10 N mm s^3 = 0.01 N m s^3
+#: (docs/generic_uav.md, "The hinge damper"). Tables print be in both.
+PAPER_BE_UNIT = 1000.0
+
+#: Globalization aids as keyword arguments of :func:`lftid.estimate`.
 AIDS: dict[str, Callable[[], dict[str, Any]]] = {
     "plain": dict,
     "backtracking": lambda: {"damping": True},
     "LM": lambda: {"levenberg_marquardt": True},
     "backtracking+LM": lambda: {"damping": True, "levenberg_marquardt": True},
-    # the guard of issue 9: the hinge damping must dissipate (be > 0), and an
+    # the hinge damping must dissipate (be > 0), and an
     # upper limit keeps the cubic damper's stiffness within the fixed grid's reach
     "backtracking+LM+bounds": lambda: {"damping": True, "levenberg_marquardt": True,
-                                       "bounds": {"be": (1e-3, 60.0)}},
+                                       "bounds": {"be": BE_BOUNDS}},
     "continuation": lambda: {"continuation": Continuation()},
+    "continuation+backtracking+LM+bounds": lambda: {
+        "continuation": Continuation(), "damping": True, "levenberg_marquardt": True,
+        "bounds": {"be": BE_BOUNDS}},
     # a first window of 5 ms: the phase error that wrong stiffnesses th build up
     # in the 36 Hz flutter modes stays under a quarter cycle there even at 3x th
     "fine continuation+backtracking+LM+bounds": lambda: {
         "continuation": FINE_CONTINUATION, "damping": True, "levenberg_marquardt": True,
-        "bounds": {"be": (1e-3, 60.0)}},
+        "bounds": {"be": BE_BOUNDS}},
     "segments(4)": lambda: {"segments": 4},
 }
+
+#: Integrator of the limit-cycle simulations (``simulate(method=...)``), on a
+#: 2000 Hz grid.
+LCO_INTEGRATOR = "RK4"
+
+#: The paper's Table 1: the names of its 14 modes.
+PAPER_TABLE1: tuple[str, ...] = PAPER_MODE_NAMES
+
+#: The paper's open-loop flutter point (Mach 0).
+PAPER_FLUTTER: dict[str, float] = {"speed": 39.8, "frequency_hz": 37.6}
 
 #: The paper's mean square of the measured pitch rate [s^-2].
 PAPER_MEAN_SQUARE = 7.4838e-3
@@ -191,7 +229,7 @@ class StudySettings:
         The paper's be grid, 5, 20, 25, ..., 50 with a true be of 10.
     be_line : tuple of float
         The finer be grid of Table 4 and of the aid comparison (contains
-        ``be_paper``); the paper's and issue 9's range, 0.5x to 5x.
+        ``be_paper``); the paper's range and the target's, 0.5x to 5x.
     be_table2 : float
         ``be0`` of Table 2 and of Table 3's Rcond (the paper: 20 = 2x).
     th_extra : float or None
@@ -203,7 +241,11 @@ class StudySettings:
     map_th, map_be : (float, float)
         Ranges of the map's factors (log-spaced).
     aids : tuple of str
-        Keys of :data:`AIDS` compared with the plain procedures.
+        Keys of :data:`AIDS` compared with the plain procedures in the
+        paper's protocol (IC set 3 from x0 = 0).
+    known_x0_aids : tuple of str
+        The same with the data's initial state known; that protocol runs on
+        the be line and the coarse map only.
     aid_map_stride : int
         Every aid runs on every ``aid_map_stride``-th point of each map axis
         (the coarse map); the plain procedures and the best aid on all of
@@ -211,7 +253,7 @@ class StudySettings:
     known_x0 : bool
         Also compare the aids with the data's initial state given (none
         estimated): the protocol where the truth is the least-squares
-        solution, on which issue 9's target is judged besides IC set 3.
+        solution, on which the globalization target is judged besides IC set 3.
     max_steps, tol : int, float
         Of every estimation (the paper's stopping rule: ``tol = 1e-3``).
     truth_rtol : float
@@ -219,6 +261,9 @@ class StudySettings:
         distance of the correct solution.
     response_duration, lco_duration : float
         Lengths of the linear (Fig. 4) and nonlinear (Figs. 5-6) responses [s].
+    lco_be_factors : tuple of float
+        Multiples of the true ``be`` at which the limit cycle is measured
+        (must contain 1).
     """
 
     th_factor: float = 1.5
@@ -229,9 +274,9 @@ class StudySettings:
     map_size: int = 15
     map_th: tuple[float, float] = (0.3, 3.0)
     map_be: tuple[float, float] = (0.3, 5.0)
-    aids: tuple[str, ...] = ("backtracking", "LM", "backtracking+LM", "backtracking+LM+bounds",
-                             "continuation", "fine continuation+backtracking+LM+bounds",
-                             "segments(4)")
+    aids: tuple[str, ...] = ("backtracking+LM", "backtracking+LM+bounds", "continuation",
+                             "continuation+backtracking+LM+bounds")
+    known_x0_aids: tuple[str, ...] = ("fine continuation+backtracking+LM+bounds",)
     aid_map_stride: int = 2
     known_x0: bool = True
     max_steps: int = 50
@@ -239,16 +284,19 @@ class StudySettings:
     truth_rtol: float = 1e-2
     response_duration: float = 1.0
     lco_duration: float = 3.0
+    lco_be_factors: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0)
 
     def __post_init__(self) -> None:
         missing = [b for b in self.be_paper if not any(math.isclose(b, v) for v in self.be_line)]
         if missing:
             raise ValueError(f"`be_line` must contain `be_paper`; missing {missing}.")
-        unknown = [a for a in self.aids if a not in AIDS or a == "plain"]
+        unknown = [a for a in (*self.aids, *self.known_x0_aids) if a not in AIDS or a == "plain"]
         if unknown:
             raise ValueError(f"unknown `aids` {unknown}; choose from {list(AIDS)[1:]}.")
         if self.map_size < 2:
             raise ValueError(f"`map_size` must be >= 2, got {self.map_size}.")
+        if not any(math.isclose(f, 1.0) for f in self.lco_be_factors):
+            raise ValueError(f"`lco_be_factors` must contain 1; got {self.lco_be_factors}.")
         if self.aid_map_stride < 1:
             raise ValueError(f"`aid_map_stride` must be >= 1, got {self.aid_map_stride}.")
 
@@ -256,7 +304,8 @@ class StudySettings:
     def quick(cls) -> StudySettings:
         """A much smaller study (tests): the paper's grid only, a 3 x 3 map, one aid."""
         return cls(be_line=cls.be_paper, th_extra=None, map_size=3, aids=("LM",),
-                   response_duration=0.2, lco_duration=0.4)
+                   known_x0_aids=("LM",),
+                   response_duration=0.2, lco_duration=0.4, lco_be_factors=(1.0, 4.0))
 
     @property
     def map_th_factors(self) -> np.ndarray:
@@ -314,6 +363,7 @@ class _Outcome:
     params: dict[str, float]
     n_simulations: int
     wall_time: float
+    iterations: int = 0
     other: str = ""
     same_as_plain: bool | None = None
     plain_outcome: str = ""
@@ -476,7 +526,7 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     sets = stage("table2", lambda: _table2(st))
     correct = stage("table3", lambda: _table3(st, sets))
     paper = _Protocol("", "IC set 3 from x0 = 0", tuple(sets["3"]), None, correct,
-                      "IC set 3 from x0 = 0: the paper's protocol")
+                      "IC set 3 from x0 = 0: the paper's protocol", s.aids)
     with _cluster(workers, st.notes) as scheduler:
         outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, paper))
         if s.known_x0:
@@ -511,14 +561,77 @@ def _build(st: _Study) -> None:
     st.results["model"] = {"n_states": m.n_states, "states": list(m.state_names),
                            "parameters": list(m.parameter_names), "truth": dict(st.truth),
                            "V": st.uav.V, "frequencies_hz": [float(f) for f in
-                                                             st.uav.frequencies]}
+                                                             st.uav.frequencies],
+                           "be_paper_units": st.truth["be"] * PAPER_BE_UNIT,
+                           **_lock(st.uav)}
+    lk = st.results["model"]
     st.md += ["# The paper's numerical study (section VI) on the generic UAV", "",
               "Generated by `lftid demo` (`lftid.benchmarks.uav_study.run_study`). The "
               "paper's UAV is not public; this is the same protocol on our beam-stick model "
               "(`lftid.benchmarks.generic_uav`, 38 states, V = "
               f"{st.uav.V:g} m/s). True parameters: th1 = {st.truth['th1']:.5g}, "
-              f"th2 = {st.truth['th2']:.5g} [1/s^2], be = {st.truth['be']:g} N m s^3 "
-              "(the paper: th1 = -3.4548e4, th2 = -5.4927e4, be = 10).", ""]
+              f"th2 = {st.truth['th2']:.5g} [1/s^2], be = {st.truth['be']:g} N m s^3 = "
+              f"{st.truth['be'] * PAPER_BE_UNIT:g} N mm s^3 (the paper: th1 = -3.4548e4, "
+              "th2 = -5.4927e4, be = 10, which we read in NASTRAN's mm-tonne-s units as "
+              "N mm s^3; `docs/generic_uav.md`, \"The hinge damper\"). Values of be are "
+              "printed in N mm s^3, the paper's numbers, unless marked N m s^3. Lock number "
+              "of the damper (its moment at the peak commanded hinge rate, "
+              f"{lk['peak_commanded_hinge_rate']:.3g} rad/s, over the actuator's authority "
+              f"k_act u0 = {lk['actuator_authority']:.3g} N m): {lk['lock_number']:.3g}, from "
+              f"{min(lk['lock_number_paper_grid']):.3g} to "
+              f"{max(lk['lock_number_paper_grid']):.3g} over the paper's be grid; be = 10 N m "
+              f"s^3 would give {lk['lock_number_if_be_were_10_N_m_s3']:.3g}, an aileron locked "
+              "to the wing.", ""]
+    _table1(st)
+
+
+def _lock(uav: GenericUAV) -> dict[str, Any]:
+    """The damper's lock number and its pieces, at the truth and over the paper's be grid."""
+    lock = uav_hinge_lock(uav.true_parameters["be"], design=uav.design)
+    grid = [f * uav.true_parameters["be"] for f in StudySettings.be_paper]
+    return {"lock_number": lock.number, "peak_commanded_hinge_rate": lock.peak_rate,
+            "actuator_authority": lock.authority, "damper_moment": lock.damper_moment,
+            "lock_number_paper_grid": [uav_lock_number(b, design=uav.design) for b in grid],
+            "lock_number_if_be_were_10_N_m_s3": uav_lock_number(10.0, design=uav.design)}
+
+
+def _table1(st: _Study) -> None:
+    """Table 1 (the modes, ours beside the paper's) and the open-loop flutter point."""
+    rows = uav_mode_table(st.uav.design)
+    table = []
+    for r in rows:
+        k = r["mode"] - 1
+        table.append({"mode": r["mode"], "frequency_hz": r["frequency"],
+                      "description": r["description"],
+                      "paper_description": PAPER_TABLE1[k] if k < len(PAPER_TABLE1) else ""})
+    speeds = np.arange(20.0, 60.0 + 1e-9, 1.0)
+    flutter: dict[str, Any] = {"paper": dict(PAPER_FLUTTER)}
+    for key, method in (("pk", "pk"), ("state_space", "state-space")):
+        res = uav_flutter(speeds, method=method, design=st.uav.design)
+        mode = res.flutter_mode
+        if mode is not None and method == "pk":
+            mode += 2  # the p-k branches are the elastic modes, mode3 onwards
+        flutter[key] = {"speed": res.flutter_speed, "frequency_hz": res.flutter_frequency,
+                        "mode": None if mode is None else int(mode) + 1,
+                        "message": res.message}
+    st.results["table1"] = table
+    st.results["flutter"] = flutter
+    pk, ss = flutter["pk"], flutter["state_space"]
+    st.md += ["## Table 1: the modes", "",
+              "Our 14 symmetric modes beside the paper's (its Table 1 gives names only; "
+              "its modes 8 and 9 are at about 29.6 and 37.3 Hz, from sqrt(-th_true)/2 pi).",
+              "", _md_table(["mode", "ours [Hz]", "ours", "paper"],
+                            [[str(r["mode"]), f"{r['frequency_hz']:.2f}", r["description"],
+                              r["paper_description"]] for r in table]), "",
+              f"Open-loop flutter at Mach 0, sea level: p-k on the exact strip theory "
+              f"{pk['speed']:.2f} m/s, {pk['frequency_hz']:.2f} Hz (mode {pk['mode']}); "
+              f"eigenvalues of the 38-state model (RFA) {ss['speed']:.2f} m/s, "
+              f"{ss['frequency_hz']:.2f} Hz (the paper: {PAPER_FLUTTER['speed']} m/s, "
+              f"{PAPER_FLUTTER['frequency_hz']} Hz, between the aileron mode and the third "
+              f"wing-bending mode). The study's model is at {st.uav.V:g} m/s, beyond it.", ""]
+    st.say(f"Flutter (p-k): {pk['speed']:.2f} m/s, {pk['frequency_hz']:.2f} Hz; state space "
+           f"{ss['speed']:.2f} m/s, {ss['frequency_hz']:.2f} Hz (paper "
+           f"{PAPER_FLUTTER['speed']} m/s, {PAPER_FLUTTER['frequency_hz']} Hz)")
 
 
 def _step_record(t: np.ndarray) -> Record:
@@ -578,58 +691,74 @@ def _critical_linear_damping(uav_lin: GenericUAV) -> float:
     return hi
 
 
+def _early_amplitude(t: np.ndarray, y: np.ndarray, window: float = 0.05) -> float:
+    """Largest ``abs(y)`` over the first ``window`` seconds: the start of a response."""
+    return float(np.max(np.abs(y[t <= window + 1e-12])))
+
+
 def _responses(st: _Study) -> None:
     s = st.settings
     md = ["## 1. Responses (the paper's Figs. 4-6)", ""]
     res: dict[str, Any] = {}
     # Fig. 4: linear damping q = be p, several be around the one that stabilizes.
-    try:
-        lin = generic_uav(damping="linear")
-    except TypeError:
-        lin = None
-    if lin is None:
-        md += ["The model has no linear-damping variant (`generic_uav(damping=\"linear\")`); "
-               "Fig. 4 is not made.", ""]
-    else:
-        be_c = _critical_linear_damping(lin)
-        values = [0.0] + [float(f"{f * be_c:.2g}") for f in (0.5, 2.0, 8.0)] if be_c > 0 \
-            else [0.0, 0.01, 0.1, 1.0]
-        t = np.linspace(0.0, s.response_duration, round(s.response_duration * 2000) + 1)
-        fig = Figure(figsize=(8.0, 4.0), layout="constrained")
-        ax = fig.subplots()
-        rows = []
-        for k, be in enumerate(values):
-            sim = simulate(lin.lft, dict(lin.true_parameters, be=be), None, _step_record(t))
-            sigma, f = _flutter_growth(lin, be)
-            ax.plot(t, sim.y[:, 0], lw=0.9, color=f"C{k}",
-                    label=f"be = {be:g} N m s (growth {sigma:+.3g} 1/s)")
-            rows.append({"be": be, "growth": sigma, "frequency_hz": f,
-                         "max_abs_q": float(np.nanmax(np.abs(sim.y[:, 0])))})
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("pitch rate q [rad/s]")
-        ax.set_title("Linear hinge damping q = be p: pitch rate, actuator step 0.1 rad")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize="small")
-        name = st.figure(fig, "fig4_linear_damping.png")
-        res["linear"] = {"critical_be": be_c, "runs": rows}
-        md += [f"Linear damping `q = be p`: the plant is stable for be above {be_c:.3g} N m s "
-               "(largest real part of the oscillatory eigenvalues crosses zero).", "",
-               _md_table(["be [N m s]", "growth rate [1/s]", "frequency [Hz]",
-                          "max abs(q) [rad/s]"],
-                         [[f"{r['be']:g}", f"{r['growth']:+.4g}", f"{r['frequency_hz']:.4g}",
-                           f"{r['max_abs_q']:.4g}"] for r in rows]), "", f"![Fig. 4]({name})",
-               ""]
-    # Figs. 5-6: the nonlinear plant.
+    lin = generic_uav(damping="linear")
+    be_c = _critical_linear_damping(lin)
+    values = [0.0] + [float(f"{f * be_c:.2g}") for f in (0.5, 2.0, 8.0)]
+    t = np.linspace(0.0, s.response_duration, round(s.response_duration * 2000) + 1)
+    fig = Figure(figsize=(8.0, 4.0), layout="constrained")
+    ax = fig.subplots()
+    rows = []
+    for k, be in enumerate(values):
+        sim = simulate(lin.lft, dict(lin.true_parameters, be=be), None, _step_record(t))
+        sigma, f = _flutter_growth(lin, be)
+        ax.plot(t, sim.y[:, 0], lw=0.9, color=f"C{k}",
+                label=f"be = {be:g} N m s (growth {sigma:+.3g} 1/s)")
+        rows.append({"be": be, "growth": sigma, "frequency_hz": f,
+                     "max_abs_q": float(np.nanmax(np.abs(sim.y[:, 0]))),
+                     "early_max_abs_q": _early_amplitude(t, sim.y[:, 0])})
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("pitch rate q [rad/s]")
+    ax.set_title("Linear hinge damping q = be p: pitch rate, actuator step 0.1 rad")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    name = st.figure(fig, "fig4_linear_damping.png")
+    early = [r["early_max_abs_q"] for r in rows]
+    rising = all(b > a for a, b in itertools.pairwise(early))
+    stabilizes = rows[0]["growth"] > 0 and rows[-1]["growth"] < 0
+    fig4 = {"stabilizes": "holds" if stabilizes else "does not hold",
+            "early_amplitude_rises": "holds" if rising else (
+                "does not hold" if all(b < a for a, b in itertools.pairwise(early))
+                else "partly")}
+    res["linear"] = {"critical_be": be_c, "runs": rows, "verdict": fig4}
+    md += [f"Linear damping `q = be p`: the plant is stable for be above {be_c:.3g} N m s "
+           "(largest real part of the oscillatory eigenvalues crosses zero).", "",
+           _md_table(["be [N m s]", "growth rate [1/s]", "frequency [Hz]",
+                      "max abs(q) [rad/s]", "max abs(q), 0-0.05 s [rad/s]"],
+                     [[f"{r['be']:g}", f"{r['growth']:+.4g}", f"{r['frequency_hz']:.4g}",
+                       f"{r['max_abs_q']:.4g}", f"{r['early_max_abs_q']:.4g}"]
+                      for r in rows]), "", f"![Fig. 4]({name})", "",
+           f"Verdict on the paper's Fig. 4: \"increase of the damping coefficient stabilizes "
+           f"the system\": **{fig4['stabilizes']}**; \"the rise of the be value increases "
+           f"the oscillation amplitude at the beginning of the response\" (largest pitch rate "
+           f"in the first 0.05 s, {', '.join(f'{v:.3g}' for v in early)} rad/s for the be "
+           f"above): **{fig4['early_amplitude_rises']}**.", ""]
+    # Figs. 5-6: the nonlinear plant, and the limit cycle against be.
     t = np.linspace(0.0, s.lco_duration, round(s.lco_duration * 2000) + 1)
-    sim = simulate(st.uav.lft, st.truth, None, _step_record(t))
+    sims = {}
+    for f_be in s.lco_be_factors:
+        # RK4 on the 0.5 ms output grid: over 3 s it gives DOP853's cycle
+        # amplitude to 2e-7 relative (tests/benchmarks/test_uav_study_full.py)
+        # in an eighth of the time
+        sims[f_be] = simulate(st.uav.lft, dict(st.truth, be=f_be * st.truth["be"]), None,
+                              _step_record(t), method=LCO_INTEGRATOR)
+    sim = next(v for k, v in sims.items() if math.isclose(k, 1.0))
     rot, rot_label = _hinge_rotation(st.uav, sim)
     quarter = t >= 0.75 * t[-1]
     half = (t >= 0.5 * t[-1]) & ~quarter
     a_late, a_mid = _amplitude(t[quarter], rot[quarter]), _amplitude(t[half], rot[half])
     q_late, q_mid = (_amplitude(t[quarter], sim.y[quarter, 0]),
                      _amplitude(t[half], sim.y[half, 0]))
-    freq = _frequency(t[quarter], rot[quarter] - np.polyval(
-        np.polyfit(t[quarter], rot[quarter], 2), t[quarter]))
+    freq = _lco_frequency(t[quarter], rot[quarter])
     zoom = t >= t[-1] - min(0.2, 0.25 * t[-1])
     names = []
     for fname, y, ylabel, what, colour in (
@@ -643,24 +772,85 @@ def _responses(st: _Study) -> None:
             a.set_xlabel("t [s]")
             a.grid(alpha=0.3)
         ax.set_ylabel(ylabel)
-        ax.set_title(f"Nonlinear plant (q = be p^3, be = {st.truth['be']:g}): {what}",
+        ax.set_title(f"Nonlinear plant (q = be p^3, be = {st.truth['be']:g} N m s^3): {what}",
                      fontsize="medium")
         az.set_title("the last part: the limit cycle", fontsize="medium")
         names.append(st.figure(fig, fname))
+    early_nl = _early_amplitude(t, sim.y[:, 0])
+    larger = early_nl > max(early)
     res["nonlinear"] = {"duration": float(t[-1]), "rotation": rot_label,
                         "rotation_amplitude_third_quarter": a_mid,
                         "rotation_amplitude_last_quarter": a_late,
                         "pitch_rate_amplitude_third_quarter": q_mid,
-                        "pitch_rate_amplitude_last_quarter": q_late, "frequency_hz": freq}
+                        "pitch_rate_amplitude_last_quarter": q_late, "frequency_hz": freq,
+                        "early_max_abs_q": early_nl,
+                        "early_larger_than_linear": "holds" if larger else "does not hold"}
     ratio = a_late / a_mid if a_mid else float("nan")
     md += [f"Nonlinear plant, {t[-1]:g} s from rest: about a slowly drifting mean, the "
            f"aileron rotation oscillates at {freq:.4g} Hz with amplitude {a_mid:.3g} rad in "
            f"the third quarter of the record and {a_late:.3g} rad in the last (ratio "
            f"{ratio:.3f}; the pitch rate: {q_mid:.3g} and {q_late:.3g} rad/s). A ratio near 1 "
            "with the linear plant unstable: a limit cycle.", "", f"![Fig. 5]({names[0]})", "",
-           f"![Fig. 6]({names[1]})", ""]
+           f"![Fig. 6]({names[1]})", "",
+           f"Verdict on the paper's Figs. 5-6: a stable limit cycle: **"
+           f"{'holds' if 0.8 <= ratio <= 1.25 else 'does not hold'}** (amplitude ratio "
+           f"{ratio:.3f}); \"greater amplitude of the pitch-rate oscillations at the beginning "
+           "of the response than the linear system\": **"
+           f"{res['nonlinear']['early_larger_than_linear']}** (largest pitch rate in the first "
+           f"0.05 s {early_nl:.3g} rad/s against at most "
+           f"{max(early):.3g} rad/s for the linear dampers of Fig. 4).", ""]
+    res["lco"] = _lco_table(st, t, sims, be_c, md)
     st.results["responses"] = res
     st.md += md
+
+
+def _lco_frequency(t: np.ndarray, rot: np.ndarray) -> float:
+    return _frequency(t, rot - np.polyval(np.polyfit(t, rot, 2), t))
+
+
+def _lco_table(st: _Study, t: np.ndarray, sims: Mapping[float, Any], be_c: float,
+               md: list[str]) -> dict[str, Any]:
+    """Limit-cycle amplitude and frequency against be, beside the harmonic balance.
+
+    One-harmonic balance of the cubic damper: with ``p = P sin(w t)`` the
+    damper's fundamental is ``(3/4) be P^2 p``, an equivalent linear damper;
+    the cycle settles where that equals the critical linear damping ``be_c``,
+    so ``P = sqrt(4 be_c / (3 be))`` and the rotation amplitude is ``P / w``:
+    amplitude proportional to ``be^-1/2``.
+    """
+    late = t >= 0.75 * t[-1]
+    rows = []
+    for f_be, sim in sims.items():
+        be = f_be * st.truth["be"]
+        rot, _ = _hinge_rotation(st.uav, sim)
+        freq = _lco_frequency(t[late], rot[late])
+        amp = _amplitude(t[late], rot[late])
+        p_amp = _amplitude(t[late], np.asarray(sim.p)[late, 0])
+        pred = math.sqrt(4.0 * be_c / (3.0 * be)) / (2 * math.pi * freq) if freq > 0 else \
+            float("nan")
+        rows.append({"be": be, "be_paper_units": be * PAPER_BE_UNIT, "frequency_hz": freq,
+                     "rotation_amplitude": amp, "rotation_amplitude_harmonic_balance": pred,
+                     "hinge_rate_amplitude": p_amp,
+                     "pitch_rate_amplitude": _amplitude(t[late], sim.y[late, 0])})
+    bes = np.array([r["be"] for r in rows])
+    amps = np.array([r["rotation_amplitude"] for r in rows])
+    ok = np.isfinite(amps) & (amps > 0)
+    slope = float(np.polyfit(np.log(bes[ok]), np.log(amps[ok]), 1)[0]) if ok.sum() >= 2 \
+        else float("nan")
+    md += [f"The limit cycle at {st.uav.V:g} m/s against be (last quarter of {t[-1]:g} s from "
+           "rest; harmonic balance: the one-harmonic prediction sqrt(4 be_c / 3 be) / w from "
+           f"the critical linear damping be_c = {be_c:.3g} N m s):", "",
+           _md_table(["be [N mm s^3]", "frequency [Hz]", "rotation amplitude [deg]",
+                      "harmonic balance [deg]", "hinge rate amplitude [rad/s]",
+                      "pitch-rate amplitude [rad/s]"],
+                     [[f"{r['be_paper_units']:g}", f"{r['frequency_hz']:.4g}",
+                       f"{np.degrees(r['rotation_amplitude']):.3g}",
+                       f"{np.degrees(r['rotation_amplitude_harmonic_balance']):.3g}",
+                       f"{r['hinge_rate_amplitude']:.3g}", f"{r['pitch_rate_amplitude']:.3g}"]
+                      for r in rows]), "",
+           f"Amplitude against be: slope of log amplitude on log be {slope:.3f} (harmonic "
+           "balance: -0.5). The paper shows the cycle at one be only.", ""]
+    return {"rows": rows, "log_slope": slope, "critical_linear_be": be_c}
 
 
 def _data(st: _Study) -> None:
@@ -713,9 +903,11 @@ def _table2(st: _Study) -> dict[str, list[str]]:
     ranked = tab.ranked()
     modal = [nm for nm, _ in tab.ranked("state") if nm.startswith("xi")]
     set2 = modal[:6]
-    # The paper drops the 2nd and 3rd of its six (xi12, xi13) for a larger Rcond.
-    set3 = [nm for k, nm in enumerate(set2) if k not in (1, 2)]
+    choice = _choose_set3(st, g, set2)
+    set3 = choice["chosen"]
     sets = {"1": [], "2": set2, "3": set3}
+    if choice["paper_rule"] != set3:
+        sets["3_paper_rule"] = choice["paper_rule"]
     index = {nm: i + 1 for i, nm in enumerate(list(m.state_names) + list(m.parameter_names))}
     rows = []
     for k in range(max(len(ranked), len(PAPER_TABLE2))):
@@ -734,19 +926,111 @@ def _table2(st: _Study) -> dict[str, list[str]]:
                             "paper": [{"component": nm, "sup_norm": v}
                                       for nm, v in PAPER_TABLE2]}
     st.results["ic_sets"] = sets
+    forms = _table2_forms(dict(ranked), g)
+    st.results["table2"]["parameter_forms"] = forms
     text = _md_table(["rank", "ours: component", "z no.", "sup norm", "paper: component",
                       "sup norm"], rows)
     st.md += ["## 3. Table 2: sensitivities at the initial guesses", "",
               f"`sup |dy/dz0|` per component of z0 = [x0; th; be] at th = {s.th_factor:g} "
               f"th_true, be0 = {g['be']:g}, x0 = 0 (per unit of each component, as the "
               "paper). Beside it the paper's ranking (its model is another aircraft).", "",
-              text, "", f"![Table 2]({name})", "",
+              text, "", f"![Table 2]({name})", "", forms["text"], "",
               "Initial-condition sets (Table 3): set 1 none; set 2 the six modal states with "
               f"the largest sup norms: {', '.join(set2)} (the paper: xi14, xi12, xi13, xi10, "
-              f"xi9, xi8); set 3 set 2 without its 2nd and 3rd, as the paper drops xi12 and "
-              f"xi13: {', '.join(set3)}.", ""]
+              f"xi9, xi8); set 3: " + choice["text"], ""]
+    st.results["set3_choice"] = choice
     st.say("\nTable 2: sup norms of dy/dz0 at the guesses (ours | paper)\n" + text)
     return sets
+
+
+def _choose_set3(st: _Study, guess: Mapping[str, float], set2: Sequence[str]) -> dict[str, Any]:
+    """Set 3: the four states of set 2 whose V1 is best conditioned.
+
+    The paper drops the 2nd and 3rd of its six states (xi12, xi13) because
+    that set "provides greater Rcond than, and the same accuracy as" set 2.
+    Its reason, not its positions, carries over to another model: every
+    four-state subset of set 2 is tried at the guesses and the one with the
+    largest Rcond of the first step's V (scaled to unit diagonal, so that
+    the units of th and be do not decide) is set 3.
+    """
+    paper_rule = [nm for k, nm in enumerate(set2) if k not in (1, 2)]
+    cands = []
+    for sub in itertools.combinations(set2, 4):
+        first = st.estimate(guess, list(sub), "ql2", max_steps=1)
+        h = first.history[0] if first.history else None
+        cands.append({"states": list(sub),
+                      "rcond_scaled": h.rcond_scaled if h else float("nan"),
+                      "rcond": h.rcond if h else float("nan")})
+    ok = [c for c in cands if np.isfinite(c["rcond_scaled"])]
+    best = max(ok, key=lambda c: c["rcond_scaled"]) if ok else {"states": paper_rule}
+    rule = next(c for c in cands if c["states"] == paper_rule)
+    chosen = best["states"]
+    same = chosen == paper_rule
+    text = (f"of the {len(cands)} four-state subsets of set 2, the one with the largest scaled "
+            f"Rcond of V1 at the guesses: {', '.join(chosen)} (Rcond "
+            f"{best.get('rcond_scaled', float('nan')):.3g}); the paper's positions (set 2 "
+            f"without its 2nd and 3rd) give {', '.join(paper_rule)} (Rcond "
+            f"{rule['rcond_scaled']:.3g})" + (", the same set." if same else
+                                            ", reported as set 3_paper_rule."))
+    return {"chosen": chosen, "paper_rule": paper_rule, "candidates": cands, "text": text}
+
+
+def _table2_forms(sup: Mapping[str, float], guess: Mapping[str, float]) -> dict[str, Any]:
+    """The parameter rows of Table 2 per unit and per relative change, beside the paper's.
+
+    ``sup |dy/dz|`` per unit of a parameter depends on its units (be in N m
+    s^3 or N mm s^3, th of size 1e4); ``sup |dy/d ln z| = |z| sup |dy/dz|``
+    at the guess does not. Which form the paper's numbers are is decided by
+    which puts its rows nearer ours: the spread of ``log10(paper / ours)``.
+    """
+    paper = dict(PAPER_TABLE2)
+    rows, ratios = [], {"per_unit": [], "per_relative": []}
+    for nm in ("th1", "th2", "be"):
+        unit = float(sup[nm])
+        rel = unit * abs(float(guess[nm]))
+        rows.append({"parameter": nm, "guess": float(guess[nm]), "per_unit": unit,
+                     "per_relative": rel, "paper": paper[nm]})
+        if nm != "be":  # be's unit is in question (N m s^3 or N mm s^3)
+            ratios["per_unit"].append(math.log10(paper[nm] / unit))
+            ratios["per_relative"].append(math.log10(paper[nm] / rel))
+    dist = {k: float(np.max(np.abs(v))) for k, v in ratios.items()}
+    fits = min(dist, key=lambda k: dist[k])
+    # Rank every component as the paper does, the parameter rows in the paper's form.
+    form = {r["parameter"]: r[fits] for r in rows}
+    values = {nm: form.get(nm, float(v)) for nm, v in sup.items()}
+    order = sorted(values, key=lambda nm: -values[nm])
+    ranks = {nm: order.index(nm) + 1 for nm in form}
+    paper_rank = {nm: [c for c, _ in PAPER_TABLE2].index(nm) + 1 for nm in form}
+    words = {"per_unit": "per unit", "per_relative": "per relative change (dy/d ln z)"}
+    table = _md_table(["parameter", "guess", "sup abs(dy/dz) per unit",
+                       "sup abs(dy/d ln z) = abs(z) sup abs(dy/dz)", "paper"],
+                      [[r["parameter"], f"{r['guess']:.5g}", f"{r['per_unit']:.3e}",
+                        f"{r['per_relative']:.3e}", f"{r['paper']:.3e}"] for r in rows])
+    be_row = next(r for r in rows if r["parameter"] == "be")
+    be_readings = {"per_unit_N_m_s3": be_row["paper"] / be_row["per_unit"],
+                   "per_unit_N_mm_s3": be_row["paper"] / (be_row["per_unit"] / PAPER_BE_UNIT),
+                   "per_relative": be_row["paper"] / be_row["per_relative"]}
+    be_near = min(be_readings, key=lambda k: abs(math.log10(be_readings[k])))
+    text = ("The parameter rows in both forms, at the guesses (be in N m s^3):\n\n" + table
+            + "\n\nThe paper's th1 and th2 rows lie within a factor "
+            f"{10 ** dist['per_relative']:.3g} of ours per relative change and a factor "
+            f"{10 ** dist['per_unit']:.3g} per unit: its numbers fit **{words[fits]}**. Its "
+            "be row is not used to decide, since be's unit is what is in "
+            "question; its ratio to ours is "
+            f"{be_readings['per_unit_N_m_s3']:.3g} per unit if its be is in N m s^3, "
+            f"{be_readings['per_unit_N_mm_s3']:.3g} per unit if in N mm s^3 and "
+            f"{be_readings['per_relative']:.3g} per relative change" + (
+                f", nearest {be_near.replace('_', ' ')}" if abs(math.log10(
+                    be_readings[be_near])) <= dist[fits] else
+                ": no reading matches it as closely as the th rows match") +
+            ". Ranked among all 41 components with the parameter rows in that form, "
+            + ", ".join(f"{nm} is {ranks[nm]}" for nm in form) + " (the paper: "
+            + ", ".join(f"{nm} {paper_rank[nm]}" for nm in form) + "); the table above "
+            "ranks every component per unit.")
+    return {"rows": rows, "log10_max_ratio": dist, "paper_form": fits, "ranks": ranks,
+            "be_row_ratios": be_readings,
+            "paper_ranks": paper_rank, "ranked_paper_form": [
+                {"component": nm, "sup_norm": values[nm]} for nm in order], "text": text}
 
 
 def _table3(st: _Study, sets: dict[str, list[str]]) -> dict[str, dict[str, float]]:
@@ -754,6 +1038,7 @@ def _table3(st: _Study, sets: dict[str, list[str]]) -> dict[str, dict[str, float
     s = st.settings
     g = st.guess(s.th_factor, s.be_table2)
     names = list(st.uav.lft.parameter_names)
+    ms = st.results["data"]["mean_square"]
     auto = st.estimate(g, [], "ql2", max_steps=1, estimate_x0="auto")
     auto_states = list(auto.free_states[0]) if auto.free_states else []
     all_sets = dict(sets, auto=auto_states)
@@ -772,6 +1057,7 @@ def _table3(st: _Study, sets: dict[str, list[str]]) -> dict[str, dict[str, float
         rcs = first.history[0].rcond_scaled if first.history else float("nan")
         out[key] = {"states": states, "converged": bool(ref.converged), "status": ref.status,
                     **{k: ref.params[k] for k in names}, "J/N": ref.cost,
+                    "J/N_relative": ref.cost / ms,
                     "rcond_V1": rc, "rcond_V1_scaled": rcs,
                     "from_paper_guesses": {"status": paper_run.status,
                                            "steps": paper_run.n_steps,
@@ -779,21 +1065,24 @@ def _table3(st: _Study, sets: dict[str, list[str]]) -> dict[str, dict[str, float
                                            "J/N": paper_run.cost}}
         p = PAPER_TABLE3.get(key)
         rows.append([key, ", ".join(states) or "none", f"{ref.params['th1']:.5g}",
-                     f"{ref.params['th2']:.5g}", f"{ref.params['be']:.5g}", f"{ref.cost:.4e}",
+                     f"{ref.params['th2']:.5g}", f"{ref.params['be'] * PAPER_BE_UNIT:.5g}",
+                     f"{ref.cost:.4e}", f"{ref.cost / ms:.3e}",
                      f"{rc:.3e}", f"{rcs:.3e}",
                      f"{paper_run.status} ({paper_run.n_steps})",
                      "" if p is None else f"{p['th1']:.5g}, {p['th2']:.5g}, {p['be']:.5g}",
                      "" if p is None else f"{p['J/N']:.4e}",
+                     "" if p is None else f"{p['J/N'] / PAPER_MEAN_SQUARE:.3e}",
                      "" if p is None else f"{p['rcond']:.3e}"])
     rows.append(["true", "", f"{st.truth['th1']:.5g}", f"{st.truth['th2']:.5g}",
-                 f"{st.truth['be']:.5g}", "0", "", "", "", "-3.4548e4, -5.4927e4, 10", "0",
-                 ""])
+                 f"{st.truth['be'] * PAPER_BE_UNIT:.5g}", "0", "0", "", "", "",
+                 "-3.4548e4, -5.4927e4, 10", "0", "0", ""])
     ratio = out["1"]["J/N"] / out["2"]["J/N"] if out["2"]["J/N"] > 0 else float("nan")
     st.results["table3"] = {"sets": out, "paper": PAPER_TABLE3, "jn_ratio_set1_set2": ratio,
                             "auto_warning": [w for w in auto.warnings if "auto" in w]}
-    text = _md_table(["set", "estimated x0", "th1", "th2", "be", "J/N", "Rcond V1",
-                      "Rcond V1 (scaled)", "Kogan from the guesses", "paper th1, th2, be",
-                      "paper J/N", "paper Rcond"], rows)
+    text = _md_table(["set", "estimated x0", "th1", "th2", "be [N mm s^3]", "J/N",
+                      "J/N / mean square", "Rcond V1", "Rcond V1 (scaled)",
+                      "Kogan from the guesses", "paper th1, th2, be", "paper J/N",
+                      "paper J/N / mean square", "paper Rcond"], rows)
     st.md += ["## 4. Table 3: estimated initial conditions", "",
               "Estimates of each set: the correct solution, reached from the true parameters "
               "(Kogan, tol 1e-8); J/N of the re-simulated model. Rcond of V1: the first "
@@ -826,7 +1115,8 @@ def _known_x0_protocol(st: _Study) -> _Protocol:
             f"from the truth: {ref.status}, J/N = {ref.cost:.3g}, against {paper_set3:.3g} for "
             "set 3), and the aids' reach is measured against it.")
     return _Protocol("known_x0:", "Initial state known", (),
-                     np.asarray(st.x0_true, dtype=float), correct, text)
+                     np.asarray(st.x0_true, dtype=float), correct, text,
+                     st.settings.known_x0_aids, full_map=False)
 
 
 @dataclass(frozen=True)
@@ -844,6 +1134,8 @@ class _Protocol:
     x0: np.ndarray | None
     correct: dict[str, float]
     description: str
+    aids: tuple[str, ...] = ()
+    full_map: bool = True
 
     @property
     def paper(self) -> bool:
@@ -864,13 +1156,13 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
     for method in METHODS:
         if protocol.paper:
             grids.append(("truth", "plain", method, 1.0, 1.0))
-        for aid in ("plain", *s.aids):
+        for aid in ("plain", *protocol.aids):
             grids += [(g("line"), aid, method, s.th_factor, b) for b in s.be_line]
         if s.th_extra is not None and protocol.paper:
             grids += [("line_extra", "plain", method, s.th_extra, b) for b in s.be_line]
         grids += [(g("map"), "plain", method, float(a), float(b)) for a in s.map_th_factors
-                  for b in s.map_be_factors]
-        grids += [(g("map"), aid, method, float(a), float(b)) for aid in s.aids
+                  for b in s.map_be_factors if protocol.full_map or s.on_coarse_map(a, b)]
+        grids += [(g("map"), aid, method, float(a), float(b)) for aid in protocol.aids
                   for a in s.map_th_factors for b in s.map_be_factors if s.on_coarse_map(a, b)]
 
     def tasks_for(specs: Sequence[tuple[str, str, str, float, float]]) -> list[SweepTask]:
@@ -894,7 +1186,7 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
     st.say(f"\nSweeps ({protocol.name}): {len(grids)} estimations on Dask ...")
     outcomes = run(grids, "grids")
     best = _best_aid(outcomes, s, protocol)
-    if best is not None:
+    if best is not None and protocol.full_map:
         extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
                  for a in s.map_th_factors for b in s.map_be_factors
                  if not s.on_coarse_map(a, b)]
@@ -927,7 +1219,8 @@ def _outcome(run: Mapping[str, Any], correct: Mapping[str, float], rtol: float) 
                     cost=float(est.get("cost", float("nan"))),
                     params=dict(est.get("params") or {}),
                     n_simulations=int(est.get("n_simulations", 0)),
-                    wall_time=float(run.get("wall_time") or 0.0))
+                    wall_time=float(run.get("wall_time") or 0.0),
+                    iterations=int(est.get("n_iterations", 0)))
 
 
 def _score(outs: Sequence[_Outcome]) -> tuple[float, float]:
@@ -942,13 +1235,13 @@ def _best_aid(outcomes: Sequence[_Outcome], s: StudySettings,
 
     Ties go to the fewer re-simulations of the runs that reached it.
     """
-    if not s.aids:
+    if not protocol.aids:
         return None
     scores = {a: _score([o for o in outcomes if o.aid == a and (
         o.grid == protocol.grid("line") or (o.grid == protocol.grid("map")
                                             and s.on_coarse_map(o.th, o.be)))])
-        for a in s.aids}
-    return max(s.aids, key=lambda a: scores[a])
+        for a in protocol.aids}
+    return max(protocol.aids, key=lambda a: scores[a])
 
 
 def _mark_other_solutions(st: _Study, outcomes: Sequence[_Outcome]) -> list[dict[str, Any]]:
@@ -1029,7 +1322,7 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
     md += ["From the true parameters (a check):", "",
            _md_table(["method", "outcome"], truth_rows), ""]
     # The paper's grid, ours beside the paper's.
-    head = ["method", *(f"{b * be_true:g}" for b in s.be_paper)]
+    head = ["method", *(f"{b * be_true * PAPER_BE_UNIT:g}" for b in s.be_paper)]
     side = []
     for mt in METHODS:
         side.append([f"{_SHORT[mt]} (paper)", *PAPER_TABLE4[mt]])
@@ -1037,15 +1330,17 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
                                                    _line(outcomes, "line", "plain", mt,
                                                          s.be_paper))])
     side_text = _md_table(head, side)
-    md += [f"The paper's grid of be0 [N m s^3] (true be = {be_true:g}; the paper's true be "
-           "is 10), ours beside the paper's:", "", side_text, ""]
+    md += [f"The paper's grid of be0 [N mm s^3] (true be = {be_true * PAPER_BE_UNIT:g} N mm "
+           f"s^3 = {be_true:g} N m s^3; the paper's true be is 10), ours beside the paper's:",
+           "", side_text, "", *_table4_counts(outcomes, s, be_true)]
     fine = {}
     for grid, th in (("line", s.th_factor), ("line_extra", s.th_extra)):
         if th is None or (grid == "line" and len(s.be_line) == len(s.be_paper)):
             continue
         rows = [[_SHORT[mt], *(o.cell(letters) if o else "" for o in
                                _line(outcomes, grid, "plain", mt, s.be_line))] for mt in METHODS]
-        text = _md_table(["method", *(f"{b * be_true:g}" for b in s.be_line)], rows)
+        text = _md_table(["method", *(f"{b * be_true * PAPER_BE_UNIT:g}" for b in s.be_line)],
+                         rows)
         cmap = _line_map(outcomes, grid, s.be_line, be_true)
         name = st.figure(plot_convergence_map(cmap, title=f"Table 4: th = {th:g} th_true"),
                          f"table4_{grid}.png")
@@ -1061,9 +1356,10 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
     if others:
         md += ["Other solutions reached (each with its J/N; the paper's: th = (-3.768e4, "
                "-4.586e4), be = 20.75, J/N = 3.0838e-6):", "",
-               _md_table(["id", "th1", "th2", "be", "J/N", "runs"],
+               _md_table(["id", "th1", "th2", "be [N mm s^3]", "J/N", "runs"],
                          [[o["id"], f"{o['params']['th1']:.5g}", f"{o['params']['th2']:.5g}",
-                           f"{o['params']['be']:.5g}", f"{o['J/N']:.4e}", str(o["n_runs"])]
+                           f"{o['params']['be'] * PAPER_BE_UNIT:.5g}", f"{o['J/N']:.4e}",
+                           str(o["n_runs"])]
                           for o in others[:12]]), ""]
         lower = [o for o in others if o["J/N"] < st.results["table3"]["sets"]["3"]["J/N"]]
         if lower:
@@ -1091,6 +1387,36 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
                         for o in _line(outcomes, "truth", "plain", mt, [1.0]) if o},
         "correct_solution": correct}
     st.md += md
+
+
+#: The counts of a run that Table 4 can hold, with their names in the report.
+COUNTS: dict[str, str] = {"steps": "steps (linear least-squares solves)",
+                          "iterations": "iterations", "n_simulations": "nonlinear simulations",
+                          "wall_time": "CPU time [s]"}
+
+
+def _table4_counts(outcomes: Sequence[_Outcome], s: StudySettings, be_true: float) -> list[str]:
+    """The paper's grid with every count of each run: steps / iterations / simulations / CPU."""
+    rows = []
+    for mt in METHODS:
+        cells = []
+        for o in _line(outcomes, "line", "plain", mt, s.be_paper):
+            if o is None or o.outcome == "diverged":
+                cells.append("" if o is None else o.cell(False))
+                continue
+            mark = "*" if o.outcome == "elsewhere" else ""
+            cells.append(f"{o.steps}{mark} / {o.iterations} / {o.n_simulations} / "
+                         f"{o.wall_time:.2f}")
+        rows.append([_SHORT[mt], *cells])
+    head = ["method", *(f"{b * be_true * PAPER_BE_UNIT:g}" for b in s.be_paper)]
+    return ["Every count of the same runs: steps / iterations / nonlinear simulations / CPU "
+            "time of the run on one worker [s]. The paper counts steps: \"the number of steps "
+            "(not iterations) required for convergence of the algorithm should be considered "
+            "for comparison of computational effectiveness of the methods. The number of "
+            "steps for various initial guesses of the parameter be is presented in Table 4\" "
+            "(section VI.C): Table 4 counts steps, and a third-order iteration is two of "
+            "them. Section 10 states the paper's conclusions on each count.", "",
+            _md_table(head, rows), ""]
 
 
 def _adaptive_check(st: _Study, correct: Mapping[str, float],
@@ -1125,8 +1451,9 @@ def _line_map(outcomes: Sequence[_Outcome], grid: str, be: Sequence[float],
             if o.outcome != "diverged":
                 steps[i, j] = o.steps
                 other[i, j] = o.outcome == "elsewhere"
-    return ConvergenceMap("method", "be0 [N m s^3]", [_SHORT[m] for m in METHODS],
-                          [round(b * be_true, 6) for b in be], steps, status, other)
+    return ConvergenceMap("method", "be0 [N mm s^3]", [_SHORT[m] for m in METHODS],
+                          [round(b * be_true * PAPER_BE_UNIT, 6) for b in be], steps, status,
+                          other)
 
 
 def _stats(outs: Sequence[_Outcome]) -> dict[str, Any]:
@@ -1151,8 +1478,10 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
     n_coarse = len(s.map_th_factors[::s.aid_map_stride])
     coarse = f"map {n_coarse}x{n_coarse}"
     full = f"map {s.map_size}x{s.map_size}"
-    for grid, aids in (("line", ("plain", *s.aids)), (coarse, ("plain", *s.aids)),
-                       (full, ("plain",) + ((best,) if best else ()))):
+    tables = [("line", ("plain", *protocol.aids)), (coarse, ("plain", *protocol.aids))]
+    if protocol.full_map:
+        tables.append((full, ("plain",) + ((best,) if best else ())))
+    for grid, aids in tables:
         for aid in aids:
             for mt in METHODS:
                 outs = [o for o in outcomes if o.aid == aid and o.method == mt and (
@@ -1181,13 +1510,13 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
     text = _md_table(["grid", "aid", "method", "to truth", "fraction", "elsewhere",
                       "median steps", "median re-sims", "same as plain", "truth kept",
                       "s/run"], rows)
-    head = (["## 6. Globalization aids (issue 9)", ""] if protocol.paper else
-            ["## 8. Globalization aids with the initial state known (issue 9's target)", "",
+    head = (["## 6. Globalization aids", ""] if protocol.paper else
+            ["## 8. Globalization aids with the initial state known", "",
              protocol.description, ""])
     st.md += [*head,
               f"`line`: th = {s.th_factor:g} th_true, be0 from {min(s.be_line):g}x to "
               f"{max(s.be_line):g}x the truth ({len(s.be_line)} guesses); `{full}`: the "
-              f"grid of section 7{'' if protocol.paper else ' (below)'}; `{coarse}`: "
+              f"grid of section 7{'' if protocol.full_map else ', not run here'}; `{coarse}`: "
               + ("its points" if s.aid_map_stride == 1 else
                  f"one point in {s.aid_map_stride} along each of its axes")
               + ", where every aid runs. Median steps and "
@@ -1209,10 +1538,11 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
 
 def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
             protocol: _Protocol) -> dict[str, Any]:
-    """Issue 9's target: the truth from every guess of the paper's grid and 90 % of the map."""
+    """The globalization target: the truth from the paper's whole grid and 90 % of the map."""
     s = st.settings
     if best is None:
         return {"text": "No aid was run.", "met": None}
+    n = s.map_size if protocol.full_map else len(s.map_th_factors[::s.aid_map_stride])
     res, parts = {}, []
     for mt in METHODS:
         line = [o for o in _line(outcomes, protocol.grid("line"), best, mt, s.be_paper) if o]
@@ -1223,12 +1553,12 @@ def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
         res[mt] = {"paper_grid": [n_line, len(line)], "map_fraction": frac,
                    "met": n_line == len(line) and frac >= 0.9}
         parts.append(f"{_SHORT[mt]} {n_line}/{len(line)} of the paper's grid and "
-                     f"{100 * frac:.0f} % of the map")
+                     f"{100 * frac:.0f} % of the {n} x {n} map")
     met = any(v["met"] for v in res.values())
-    text = (f"Issue 9's target (the best aid reaches the truth from every guess of the paper's "
-            f"grid and from at least 90 % of the map): with {best}, " + "; ".join(parts) +
+    text = (f"The globalization target (the best aid reaches the truth from every guess of the "
+            f"paper's grid and from at least 90 % of the map): with {best}, " + "; ".join(parts) +
             (": met." if met else ": not met."))
-    return {"per_method": res, "met": met, "text": text}
+    return {"per_method": res, "met": met, "text": text, "map_size": n}
 
 
 def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
@@ -1243,7 +1573,8 @@ def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
         j = int(np.argmin(np.abs(np.log(ths / o.th))))
         code[i, j] = {"truth": 2, "elsewhere": 1}.get(o.outcome, 0)
         steps[i, j] = o.steps if o.outcome == "truth" else np.nan
-    # cell edges halfway in log space: the guesses are log-spaced
+    # cell edges halfway in log space: the guesses are log-spaced; be in the paper's units
+    be_true = be_true * PAPER_BE_UNIT
     xe, ye = _log_edges(ths), _log_edges(bes * be_true)
     ax.pcolormesh(xe, ye, code, shading="flat", vmin=0, vmax=2,
                   cmap=ListedColormap(["0.82", "#f5a742", "#3a9d4a"]))
@@ -1270,6 +1601,17 @@ def _map_panel(ax: Any, st: _Study, outs: Sequence[_Outcome], ths: np.ndarray,
             "steps": [[None if not np.isfinite(v) else int(v) for v in r] for r in steps]}
 
 
+def _map_legend(fig: Figure) -> None:
+    """What the colours and markers of a convergence map mean, on the figure itself."""
+    handles = [Patch(color="#3a9d4a", label="converged to the truth (number: steps)"),
+               Patch(color="#f5a742", label="converged elsewhere"),
+               Patch(color="0.82", label="diverged or stopped"),
+               Line2D([], [], color="k", marker="+", ls="", ms=9, label="the truth"),
+               Line2D([], [], color="k", marker="x", ls="", ms=7, label="the paper's guess")]
+    fig.legend(handles=handles, loc="outside lower center", ncols=5, fontsize="small",
+               frameon=False)
+
+
 def _log_edges(centres: np.ndarray) -> np.ndarray:
     """Edges of cells centred (in log space) on increasing positive ``centres``."""
     c = np.log(np.asarray(centres, dtype=float))
@@ -1284,7 +1626,7 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], protocol: _Pro
     s = st.settings
     k = s.aid_map_stride
     ths, bes = s.map_th_factors[::k], s.map_be_factors[::k]
-    aids = ("plain", *s.aids)
+    aids = ("plain", *protocol.aids)
     fig = Figure(figsize=(2.3 * len(aids) + 0.8, 6.8), layout="constrained")
     axes = np.atleast_2d(fig.subplots(len(METHODS), len(aids), sharex=True, sharey=True))
     for a, mt in enumerate(METHODS):
@@ -1295,22 +1637,24 @@ def _coarse_maps_figure(st: _Study, outcomes: Sequence[_Outcome], protocol: _Pro
             _map_panel(axes[a, b], st, outs, ths, bes,
                        f"{_SHORT[mt]}, {_wrap(aid)}: {n}/{len(outs)}", numbers=False)
             axes[a, b].title.set_fontsize("small")
-        axes[a, 0].set_ylabel("be guess [N m s^3]")
+        axes[a, 0].set_ylabel("be guess [N mm s^3]")
     for b in range(len(aids)):
         axes[-1, b].set_xlabel("th guess / th_true")
+    _map_legend(fig)
     return st.figure(fig, protocol.file("maps_aids_coarse.png"))
 
 
 def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
           protocol: _Protocol) -> dict[str, Any]:
     s = st.settings
-    ths, bes = s.map_th_factors, s.map_be_factors
+    k = 1 if protocol.full_map else s.aid_map_stride
+    ths, bes = s.map_th_factors[::k], s.map_be_factors[::k]
     result: dict[str, Any] = {"th_factors": ths.tolist(), "be_factors": bes.tolist(),
                               "axes": "code[i][j]: be factor i, th factor j; 2 truth, "
                                       "1 elsewhere, 0 diverged"}
     legend = (f"Guesses: th1 and th2 scaled by one factor ({s.map_th[0]:g}x-{s.map_th[1]:g}x) "
               f"against be ({s.map_be[0]:g}x-{s.map_be[1]:g}x the truth), both log-spaced, "
-              f"{s.map_size} x {s.map_size}; {protocol.name}. Green: "
+              f"{ths.size} x {bes.size}; {protocol.name}. Green: "
               "converged to the correct solution (darker: more steps, the number in the "
               "cell); orange: converged elsewhere; grey: diverged. +: the truth; x: the "
               "paper's guess (1.5 th_true, 2 be_true).")
@@ -1329,8 +1673,9 @@ def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                                    f"{_SHORT[mt]}: {d['truth']}/{d['n']} to the truth",
                                    numbers=s.map_size <= 16)
             ax.set_xlabel("th guess / th_true")
-        axes[0].set_ylabel("be guess [N m s^3]")
+        axes[0].set_ylabel("be guess [N mm s^3]")
         fig.suptitle(f"{protocol.name}; {aid}", fontsize="medium")
+        _map_legend(fig)
         name = st.figure(fig, protocol.file(f"map_{_slug(aid)}.png"))
         result[aid] = store
         md += [f"![map {aid}]({name})", ""]
@@ -1393,16 +1738,26 @@ def _histories(st: _Study, states: list[str], correct: dict[str, float],
     for name, (th, be), why in picks:
         runs = {mt: st.estimate(st.guess(th, be), states, mt) for mt in METHODS}
         fig = _history_figure(runs, correct, f"th = {th:.3g} th_true, be0 = "
-                              f"{be * st.truth['be']:.3g}: {why}")
+                              f"{be * st.truth['be'] * PAPER_BE_UNIT:.3g} N mm s^3: {why}")
         st.figure(fig, name)
         hist[name] = {"th": th, "be0": be * st.truth["be"], "why": why,
                       "runs": {mt: {"status": r.status, "steps": r.n_steps,
                                     "params": [h.params for h in r.history],
                                     "J/N": [h.cost for h in r.history]}
                                for mt, r in runs.items()}}
-        md += [f"Start th = {th:.3g} th_true, be0 = {be * st.truth['be']:.3g} ({why}): "
+        md += [f"Start th = {th:.3g} th_true, be0 = {be * st.truth['be'] * PAPER_BE_UNIT:.3g} "
+               f"N mm s^3 ({why}): "
                + "; ".join(f"{_SHORT[mt]} {r.status} in {r.n_steps} steps"
                            for mt, r in runs.items()) + ".", "", f"![{name}]({name})", ""]
+    fig9 = picks[0][2] == "every method converges to the correct solution"
+    fig10 = most > 0
+    verdict = (f"Verdict on the paper's Figs. 9-10: a start from which every method reaches "
+               f"the correct solution: **{'holds' if fig9 else 'does not hold'}**; a start "
+               "from which methods converge to another solution (the paper: QL2 and TH): **"
+               + ("holds" if fig10 else "does not hold") + "**"
+               + (f" ({most} of 3 methods at the start shown)." if fig10 else "."))
+    hist["verdict"] = verdict
+    md += [verdict, ""]
     st.results["histories"] = hist
     st.md += md
 
@@ -1414,13 +1769,14 @@ def _history_figure(runs: Mapping[str, Estimate], correct: Mapping[str, float],
     axes = fig.subplots(2, 2).ravel()
     for k, (mt, r) in enumerate(runs.items()):
         ph = r.parameter_history
+        # markers and dashes differ per method: converging runs lie on one another
+        style = dict(marker="os^"[k % 3], ls=("-", "--", ":")[k % 3], ms=4 - k % 3, lw=1.0,
+                     color=f"C{k}", label=_SHORT.get(mt, mt), mfc="none" if k else None)
         for ax, nm in zip(axes, names, strict=False):
-            ax.plot(np.arange(ph[nm].size), ph[nm] / correct[nm], "o-", ms=3, lw=1.0,
-                    color=f"C{k}", label=_SHORT.get(mt, mt))
+            ax.plot(np.arange(ph[nm].size), ph[nm] / correct[nm], **style)
         cost = np.array([r.cost_initial] + [h.cost for h in r.history])
         ok = np.isfinite(cost) & (cost > 0)
-        axes[3].semilogy(np.arange(cost.size)[ok], cost[ok], "o-", ms=3, lw=1.0,
-                         color=f"C{k}", label=_SHORT.get(mt, mt))
+        axes[3].semilogy(np.arange(cost.size)[ok], cost[ok], **style)
     for ax, nm in zip(axes, names, strict=False):
         ax.axhline(1.0, color="0.3", lw=0.6)
         ax.set_ylabel(f"{nm} / correct")
@@ -1438,8 +1794,12 @@ def _history_figure(runs: Mapping[str, Estimate], correct: Mapping[str, float],
 # -- the paper's conclusions ---------------------------------------------------------------
 
 
-def _compare(outs: Sequence[_Outcome]) -> dict[str, Any]:
-    """Counts and steps per method over one set of starts."""
+def _compare(outs: Sequence[_Outcome], count: str = "steps") -> dict[str, Any]:
+    """Starts reaching the truth and the median of one count per method over a set of starts.
+
+    ``count`` is a field of the runs (:data:`COUNTS`); the medians are over
+    the starts where both methods compared reach the truth.
+    """
     by = {mt: {(o.th, o.be): o for o in outs if o.method == mt} for mt in METHODS}
     counts = {mt: sum(o.outcome == "truth" for o in by[mt].values()) for mt in METHODS}
     anywhere = {mt: sum(o.outcome != "diverged" for o in by[mt].values()) for mt in METHODS}
@@ -1449,10 +1809,11 @@ def _compare(outs: Sequence[_Outcome]) -> dict[str, Any]:
                   and by[b][k].outcome == "truth"]
         if not common:
             return {"n": 0}
-        return {"n": len(common), a: float(np.median([by[a][k].steps for k in common])),
-                b: float(np.median([by[b][k].steps for k in common]))}
+        return {"n": len(common),
+                a: float(np.median([getattr(by[a][k], count) for k in common])),
+                b: float(np.median([getattr(by[b][k], count) for k in common]))}
 
-    return {"n": len(by["ql2"]), "truth": counts, "converged": anywhere,
+    return {"n": len(by["ql2"]), "truth": counts, "converged": anywhere, "count": count,
             "steps": {"th_vs_ql2": steps("tangent-hyperbolas", "ql2"),
                       "kogan_vs_ql2": steps("kogan", "ql2"),
                       "kogan_vs_th": steps("kogan", "tangent-hyperbolas")}}
@@ -1528,7 +1889,11 @@ def _verdict(st: _Study, outcomes: Sequence[_Outcome]) -> None:
     for key, name, outs in sets:
         c = _compare(outs)
         v = _claims(c)
-        verdict[key] = {"comparison": c, "claims": v}
+        by_count = {}
+        for count in COUNTS:
+            cc = _compare(outs, count)
+            by_count[count] = {"comparison": cc, "claims": _claims(cc)}
+        verdict[key] = {"comparison": c, "claims": v, "by_count": by_count}
         sentences.append(_describe(name[0].upper() + name[1:], c, v))
     overall = {}
     for claim in ("wider_range", "fewer_steps", "kogan_wider_than_th",
@@ -1551,9 +1916,27 @@ def _verdict(st: _Study, outcomes: Sequence[_Outcome]) -> None:
                  "median; \"mixed\": the sets disagree). "
                  + " ".join(sentences) + f" Overall: {summary}.")
     verdict["paragraph"] = paragraph
+    rows = []
+    for key, name, _ in sets:
+        for count, label in COUNTS.items():
+            cc = verdict[key]["by_count"][count]
+            med = {k: d for k, d in cc["comparison"]["steps"].items()}
+            meds = "; ".join(
+                f"{_SHORT[a]} {d[a]:.3g} vs {_SHORT[b]} {d[b]:.3g} (n = {d['n']})"
+                for k, (a, b) in (("th_vs_ql2", ("tangent-hyperbolas", "ql2")),
+                                  ("kogan_vs_ql2", ("kogan", "ql2")),
+                                  ("kogan_vs_th", ("kogan", "tangent-hyperbolas")))
+                for d in [med[k]] if d["n"])
+            rows.append([name, label, cc["claims"]["fewer_steps"],
+                         cc["claims"]["kogan_fewer_steps_than_th"], meds or "-"])
+    by_count_text = _md_table(["starts", "count", "third order cheaper than QL2",
+                               "Kogan cheaper than TH", "medians"], rows)
+    verdict["by_count_table"] = by_count_text
     st.results["verdict"] = verdict
-    st.md += ["## 10. The paper's conclusions, tested", "", paragraph, ""]
-    st.say("\n" + paragraph)
+    st.md += ["## 10. The paper's conclusions, tested", "", paragraph, "",
+              "The cost claims on each count (the range claims do not depend on the count): "
+              "steps are the paper's count (section 5).", "", by_count_text, ""]
+    st.say("\n" + paragraph + "\n\n" + by_count_text)
 
 
 # -- output --------------------------------------------------------------------------------
