@@ -7,7 +7,7 @@
   a cubic hinge damper ``q = be p^3`` on the aileron hinge rate, and the
   parameters ``th1``, ``th2`` (the stiffness diagonal of the two modes of the
   flutter pair, the paper's ``A(22, 8)`` and ``A(23, 9)``) and ``be``. Used
-  when :mod:`lftid.benchmarks.generic_uav` does not exist yet.
+  when :mod:`lftid.cases.generic_uav` does not exist yet.
 * :func:`cubic_case`, :func:`hfb320_case`: the package's own benchmarks.
 
 Each case is a :class:`Case`: model, record, truth, guesses, initial state and
@@ -180,7 +180,7 @@ def ase_case(n_samples: int = 101, duration: float | None = None, n_modes: int =
 def _generic_uav():
     """The generic UAV (seconds to build: strip theory, RFA), once per process; None if absent."""
     try:
-        from lftid.benchmarks.generic_uav import generic_uav
+        from lftid.cases.generic_uav import generic_uav
     except ImportError:
         return None
     return generic_uav()
@@ -191,7 +191,7 @@ def generic_uav_available() -> bool:
 
 
 def uav_case(n_samples: int = 101, n_free_x0: int = 0) -> Case:
-    """The generic UAV (:mod:`lftid.benchmarks.generic_uav`) on the paper's data protocol.
+    """The generic UAV (:mod:`lftid.cases.generic_uav`) on the paper's data protocol.
 
     An actuator step of 0.1 rad from ``x0 = 0.02 x(0.01)`` (``x`` the step
     response from rest), sampled every 0.5 ms: the paper's 0-0.05 s
@@ -235,7 +235,7 @@ def cubic_case(smooth_input: bool = False) -> Case:
     kink at every sample; the smooth variant is the fair one for the
     solve_ivp baselines.
     """
-    from lftid.benchmarks.cubic_damper import (
+    from lftid.cases.cubic_damper import (
         CUBIC_DAMPER_GUESS,
         CUBIC_DAMPER_TRUE,
         CUBIC_DAMPER_X0,
@@ -255,7 +255,7 @@ def cubic_case(smooth_input: bool = False) -> Case:
 
 
 def hfb320_case() -> Case:
-    from lftid.benchmarks.hfb320 import (
+    from lftid.cases.hfb320 import (
         HFB320_START,
         HFB320_X0,
         hfb320_model,

@@ -22,13 +22,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from lftid import Record, estimate, simulate
-from lftid.benchmarks.cubic_damper import (
+from lftid.cases.cubic_damper import (
     CUBIC_DAMPER_TRUE,
     CUBIC_DAMPER_X0,
     cubic_damper,
 )
-from lftid.benchmarks.uav_study import FINE_CONTINUATION
 from lftid.estimation.globalization import Blend, Continuation
+from lftid.studies.uav import FINE_CONTINUATION
 
 AIDS = {
     "plain": {},

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from lftid import estimate
-from lftid.benchmarks.cubic_damper import (
+from lftid.cases.cubic_damper import (
     CUBIC_DAMPER_GUESS,
     CUBIC_DAMPER_TRUE,
     CUBIC_DAMPER_X0,

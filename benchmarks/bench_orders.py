@@ -16,7 +16,7 @@ import numpy as np
 
 from lftid import Cubic, LFTModel, Record, StateSpaceModel, SymbolicMatrix, estimate, simulate
 from lftid.analysis.convergence import local_order
-from lftid.benchmarks.cubic_damper import cubic_damper
+from lftid.cases.cubic_damper import cubic_damper
 
 METHODS = ("ql2", "tangent-hyperbolas", "kogan", "kogan-eq42", "trapezoidal")
 

@@ -14,7 +14,7 @@ Both right-hand sides are written as a user would for an LFT: the matrices
 taken at the parameters once per simulation, the element evaluated per call.
 Cases: the cubic damper (input ``2 sin(1.3 t)`` as a function, so that
 solve_ivp sees no kinks), the synthetic 38-state LFT of ``_cases.py`` and,
-where it exists, the generic UAV (:mod:`lftid.benchmarks.generic_uav`),
+where it exists, the generic UAV (:mod:`lftid.cases.generic_uav`),
 each on the paper's 101 samples with the initial state known.
 lftid runs ``ql2``, ``kogan`` and ``tangent-hyperbolas`` from the same
 guesses. A run "converges" when it ends within 1e-4 (relative) of the true
@@ -237,10 +237,11 @@ def guess_grid(case_name: str, case: Case, quick: bool) -> list[dict[str, float]
         return [{"th1": s * t["th1"], "th2": (2.0 - s) * t["th2"], "be": b}
                 for s in scales for b in bes]
     # The generic UAV as the paper's map: one factor on th, the guess of be
-    # over the paper's Table 4 range.
+    # over the paper's Table 4 range (multiples of the true be).
     scales = (0.6, 0.8, 1.2, 1.5) if not quick else (0.8, 1.2)
-    bes = (2.5, 5.0, 20.0, 50.0) if not quick else (5.0, 20.0)
-    return [{"th1": s * t["th1"], "th2": s * t["th2"], "be": b} for s in scales for b in bes]
+    bes = (0.25, 0.5, 2.0, 5.0) if not quick else (0.5, 2.0)
+    return [{"th1": s * t["th1"], "th2": s * t["th2"], "be": b * t["be"]} for s in scales
+            for b in bes]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,6 +1,6 @@
 """Write ``docs/generic_uav.md`` and its figures in ``docs/generic_uav/``.
 
-Everything in the page is computed here from :mod:`lftid.benchmarks.generic_uav`:
+Everything in the page is computed here from :mod:`lftid.cases.generic_uav`:
 the structure's tables and sketches, the mode table beside the paper's
 Table 1, the flutter analysis (p-k on the exact strip theory and the
 eigenvalues of the 38-state model), the error of the rational
@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from lftid import simulate
-from lftid.benchmarks.generic_uav import (
+from lftid.cases.generic_uav import (
     PAPER_MODE_NAMES,
     UAV_BE_TRUE,
     UAV_FLUTTER_MODES,
@@ -508,7 +508,7 @@ def main(out_dir: Path) -> None:
 
 The paper's numerical example (MATH.md section 7) is the 38-state
 aeroservoelastic model of a generic UAV whose NASTRAN and ZAERO data are not
-public. `lftid.benchmarks.generic_uav` rebuilds an open equivalent from a
+public. `lftid.cases.generic_uav` rebuilds an open equivalent from a
 documented beam-stick structure with `lftid.ase`, tuned to behave like the
 paper's: its 14 modes in the order of the paper's Table 1, a
 control-surface flutter between the aileron mode and the third
@@ -518,7 +518,7 @@ a limit cycle.
 
 ```python
 from lftid import simulate
-from lftid.benchmarks.generic_uav import generic_uav, uav_lock_number
+from lftid.cases.generic_uav import generic_uav, uav_lock_number
 
 uav = generic_uav()                  # 45 m/s, rho = 1.225, cubic damper, be = {UAV_BE_TRUE:g}
 uav.lft                              # LFTModel: 38 states, input uac, output q
@@ -653,7 +653,7 @@ torsion above its bending, as in the paper's Table 1.
 
 The fuselage and the tail lie in the plane z = 0, the wing and the aileron
 at z = {d.wing_height:g} m. Every field of the design
-(`lftid.benchmarks.generic_uav.UAVDesign`; change one with
+(`lftid.cases.generic_uav.UAVDesign`; change one with
 `dataclasses.replace` and pass `design=` to any builder):
 
 {_design_table(d)}

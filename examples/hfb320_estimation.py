@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import lftid
-from lftid.benchmarks.hfb320 import (
+from lftid.cases.hfb320 import (
     HFB320_START,
     HFB320_X0,
     hfb320_model,

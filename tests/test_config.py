@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lftid import LFTModel, StateSpaceModel
-from lftid.benchmarks.cubic_damper import CUBIC_DAMPER_TRUE, cubic_damper
+from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE, cubic_damper
 from lftid.config import Config, ConfigError, load_config, parse_config, to_toml
 from lftid.io.data import DataError
 
@@ -153,7 +153,7 @@ def test_inline_lft_equals_the_benchmark_model():
     for f in ("f", "h", "fx", "fw", "hx", "hw"):
         np.testing.assert_allclose(getattr(a, f), getattr(b, f), atol=1e-14)
     # and the simulated record is the same as the benchmark's (same true values, seed)
-    from lftid.benchmarks.cubic_damper import cubic_damper_record
+    from lftid.cases.cubic_damper import cubic_damper_record
 
     rec = cubic_damper_record(noise=0.002, seed=1)
     np.testing.assert_allclose(exp.records[0].y, rec.y, atol=1e-12)

@@ -5,7 +5,7 @@ import pytest
 from scipy.linalg import expm
 
 from lftid import LFTModel, Record, simulate
-from lftid.benchmarks.cubic_damper import CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, cubic_damper
+from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, cubic_damper
 
 
 def linear_forced():

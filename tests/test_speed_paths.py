@@ -28,7 +28,7 @@ from lftid import (
     SympyElement,
     estimate,
 )
-from lftid.benchmarks.cubic_damper import (
+from lftid.cases.cubic_damper import (
     CUBIC_DAMPER_GUESS,
     CUBIC_DAMPER_X0,
     cubic_damper,

@@ -39,6 +39,7 @@ import click
 import numpy as np
 
 from . import __version__
+from .io.jsonable import to_jsonable
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_NOT_CONVERGED", "EXIT_OK", "cli", "main"]
 
@@ -684,10 +685,4 @@ def _jsonable(obj: Any) -> Any:
 
 
 def _strict(obj: Any) -> Any:
-    if isinstance(obj, float):
-        return obj if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _strict(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_strict(v) for v in obj]
-    return obj
+    return to_jsonable(obj, strict=True)

@@ -38,7 +38,6 @@ numpy (the paper's ``A(22, 8)`` is ``element = [21, 7]``).
 from __future__ import annotations
 
 import copy
-import difflib
 import functools
 import itertools
 import json
@@ -55,6 +54,7 @@ import numpy as np
 
 from .io.data import FORMATS, DataError, format_of, load_record, read_channels
 from .models.base import Model
+from .names import suggest
 from .record import INTERPOLATIONS, Record
 
 __all__ = [
@@ -326,19 +326,19 @@ class Experiment:
 
 
 def _cubic_damper_model(options: Mapping[str, Any]) -> Model:
-    from .benchmarks.cubic_damper import cubic_damper
+    from .cases.cubic_damper import cubic_damper
 
     return cubic_damper(c=options["c"], estimate_damping=options["estimate_damping"])
 
 
 def _hfb320_model(options: Mapping[str, Any]) -> Model:
-    from .benchmarks.hfb320 import hfb320_model
+    from .cases.hfb320 import hfb320_model
 
     return hfb320_model()
 
 
 def _cubic_damper_defaults(options: Mapping[str, Any]) -> tuple[dict, dict]:
-    from .benchmarks.cubic_damper import CUBIC_DAMPER_GUESS, CUBIC_DAMPER_X0
+    from .cases.cubic_damper import CUBIC_DAMPER_GUESS, CUBIC_DAMPER_X0
 
     guess = dict(CUBIC_DAMPER_GUESS)
     if options.get("estimate_damping"):
@@ -347,13 +347,13 @@ def _cubic_damper_defaults(options: Mapping[str, Any]) -> tuple[dict, dict]:
 
 
 def _hfb320_defaults(options: Mapping[str, Any]) -> tuple[dict, dict]:
-    from .benchmarks.hfb320 import HFB320_START, HFB320_X0
+    from .cases.hfb320 import HFB320_START, HFB320_X0
 
     return dict(HFB320_START), dict(HFB320_X0)
 
 
 def _hfb320_record(key: str) -> dict[str, Any]:
-    from .benchmarks.hfb320 import hfb320_data_path
+    from .cases.hfb320 import hfb320_data_path
 
     try:
         path = hfb320_data_path()
@@ -1411,7 +1411,7 @@ def _build_record(spec: Mapping[str, Any], model: Model, key: str) -> Record:
 
     common = dict(interpolation=spec["interpolation"], units=spec.get("units") or None)
     if "benchmark" in spec:
-        from .benchmarks.cubic_damper import cubic_damper_record
+        from .cases.cubic_damper import cubic_damper_record
 
         try:
             rec = cubic_damper_record(noise=spec["noise"], seed=spec["seed"],
@@ -1610,8 +1610,7 @@ def _join(key: str, k: str) -> str:
 
 
 def _suggest(name: str, known: Any) -> str:
-    m = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)
-    return f" (did you mean {m[0]!r}?)" if m else ""
+    return suggest(name, known)
 
 
 def _table(v: Any, key: str, allowed: Sequence[str] | None) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """The built-in demonstrations.
 
 ``lftid demo`` (and ``make demo``) runs :func:`run_demo`: the paper's
-section VI study on the generic UAV (:func:`lftid.benchmarks.uav_study.run_study`).
+section VI study on the generic UAV (:func:`lftid.studies.uav.run_study`).
 ``lftid demo --cubic`` runs :func:`run_cubic_demo`, the small cubic-damping
 example identified with each method.
 """
@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .benchmarks.cubic_damper import (
+from .cases.cubic_damper import (
     CUBIC_DAMPER_GUESS,
     CUBIC_DAMPER_TRUE,
     CUBIC_DAMPER_X0,
@@ -53,9 +53,9 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
     Returns
     -------
     dict
-        The content of ``results.json`` (see :func:`~lftid.benchmarks.uav_study.run_study`).
+        The content of ``results.json`` (see :func:`~lftid.studies.uav.run_study`).
     """
-    from .benchmarks.uav_study import run_study
+    from .studies.uav import run_study
 
     return run_study(DEFAULT_REPORT if out is None else out, quick=quick, quiet=quiet,
                      workers=workers, resume=resume)

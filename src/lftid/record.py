@@ -6,7 +6,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .models.base import check_names
+from .names import check_names
 
 __all__ = ["INTERPOLATIONS", "Record"]
 

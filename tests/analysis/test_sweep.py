@@ -20,7 +20,7 @@ from lftid.analysis.sweep import (
     run_task,
     tasks_from_config,
 )
-from lftid.benchmarks.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
+from lftid.cases.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
 from lftid.config import ConfigError, parse_config
 
 SWEEP_TOML = """

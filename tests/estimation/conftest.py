@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lftid import Cubic, LFTModel, Record, StateSpaceModel, SymbolicMatrix, simulate
-from lftid.benchmarks.cubic_damper import cubic_damper
+from lftid.cases.cubic_damper import cubic_damper
 
 
 @dataclass

@@ -9,7 +9,7 @@ from scipy.optimize import least_squares
 
 from lftid import AffineMatrix, Cubic, Estimate, LFTModel, Record, estimate, simulate
 from lftid.analysis.convergence import local_order
-from lftid.benchmarks.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
+from lftid.cases.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
 
 METHODS = ["ql2", "tangent-hyperbolas", "kogan", "kogan-eq42", "trapezoidal"]
 

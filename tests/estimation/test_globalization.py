@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lftid import Record, estimate, simulate
-from lftid.benchmarks.cubic_damper import CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, cubic_damper
+from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, cubic_damper
 from lftid.estimation.globalization import Backtracking, Blend, Continuation, Segments
 
 AIDS = {
@@ -51,7 +51,7 @@ def test_a_plain_step_within_the_tolerance_converges_although_its_merit_rises():
     10 N m s^3, where the last tangent-hyperbolas step changed be by 2e-8 and raised
     the re-simulated J/N from 3.6109e-22 to 3.6122e-22.
     """
-    from lftid.benchmarks.generic_uav import generic_uav
+    from lftid.cases.generic_uav import generic_uav
 
     uav = generic_uav()
     m, truth = uav.lft, uav.true_parameters

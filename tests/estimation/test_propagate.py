@@ -15,7 +15,7 @@ import pytest
 from conftest import make_system
 
 from lftid import Cubic, Elementwise, LFTModel, Record, SmoothSaturation, SymbolicMatrix
-from lftid.benchmarks.cubic_damper import cubic_damper, cubic_damper_record
+from lftid.cases.cubic_damper import cubic_damper, cubic_damper_record
 from lftid.estimation import propagate as prop_mod
 from lftid.estimation.linearize import (
     LinearModel,

@@ -203,7 +203,7 @@ def test_format_from_extension():
 
 
 def test_hfb320_asc_file_through_the_table_reader():
-    from lftid.benchmarks.hfb320 import load_hfb320
+    from lftid.cases.hfb320 import load_hfb320
 
     try:
         ref = load_hfb320()

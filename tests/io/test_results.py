@@ -84,7 +84,7 @@ def test_load_result_by_file_and_no_temporary_files(tmp_path, experiment, estima
 
 def test_missing_samples_are_nan_in_measured(tmp_path):
     from lftid import Record, estimate
-    from lftid.benchmarks.cubic_damper import (
+    from lftid.cases.cubic_damper import (
         CUBIC_DAMPER_GUESS,
         CUBIC_DAMPER_X0,
         cubic_damper,

@@ -56,6 +56,7 @@ import numpy as np
 
 from ..estimation.result import jsonable
 from ..io.atomic import atomic_write_text
+from ..status import Status
 
 __all__ = [
     "MANIFEST_FILE",
@@ -78,8 +79,6 @@ MANIFEST_FILE = "sweep.json"
 #: The folder of the finished runs, one JSON file each.
 RUNS_DIR = "runs"
 
-_STATUS_LETTER = {"converged": "", "max_steps": "M", "diverged": "D", "singular": "S",
-                  "failed": "F", "error": "E"}
 
 
 class SweepError(ValueError):
@@ -323,7 +322,7 @@ class ConvergenceMap:
             return ""
         if st == "converged":
             return f"{int(self.steps[i, j])}" + ("*" if self.other_solution[i, j] else "")
-        return _STATUS_LETTER.get(st, "?")
+        return Status.letter_of(st)
 
     def to_dict(self) -> dict[str, Any]:
         return {"row_key": self.row_key, "col_key": self.col_key, "rows": list(self.rows),

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from lftid.models.base import check_names
+from lftid.names import check_names
 
 __all__ = ["ModalModel", "ModeShapes", "structural_damping"]
 

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..names import suggest
 from ..record import INTERPOLATIONS, Record
 from .atomic import atomic_write_text
 
@@ -629,7 +630,4 @@ def _listing(names: Sequence[str], limit: int = 12) -> str:
 
 
 def _close(name: str, names: Sequence[str]) -> str:
-    import difflib
-
-    match = difflib.get_close_matches(name, list(names), n=1)
-    return f" (did you mean {match[0]!r}?)" if match else ""
+    return suggest(name, names)

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_bytes, atomic_write_text
+from .jsonable import to_jsonable
 
 __all__ = [
     "ARRAYS_FILE",
@@ -343,30 +344,3 @@ def _measured(rec: Any, output_names: Sequence[str]) -> np.ndarray | None:
     if set(names) == set(output_names):
         y = y[:, [names.index(n) for n in output_names]]
     return y
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Plain JSON data from nested mappings, sequences, numpy arrays and scalars.
-
-    Complex numbers (and arrays) become ``{"real": ..., "imag": ...}``;
-    objects with ``to_dict()`` are converted by it; anything else by ``str``.
-    """
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        if np.iscomplexobj(obj):
-            return {"real": obj.real.tolist(), "imag": obj.imag.tolist()}
-        return obj.tolist()
-    if isinstance(obj, (complex, np.complexfloating)):
-        return {"real": float(obj.real), "imag": float(obj.imag)}
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    if isinstance(obj, (str, int, float, bool)) or obj is None:
-        return obj
-    if hasattr(obj, "to_dict") and callable(obj.to_dict):
-        return to_jsonable(obj.to_dict())
-    return str(obj)

@@ -20,28 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..names import default_names
+
 __all__ = ["JacobianDerivative", "Model", "ModelEvaluation", "default_names"]
-
-
-def default_names(prefix: str, count: int) -> tuple[str, ...]:
-    """Names ``prefix1 .. prefixN`` used when the user gives none."""
-    return tuple(f"{prefix}{i + 1}" for i in range(count))
-
-
-def check_names(names: Sequence[str] | None, count: int, prefix: str,
-                what: str) -> tuple[str, ...]:
-    """Validate a list of signal names, or make default ones."""
-    if names is None:
-        return default_names(prefix, count)
-    if isinstance(names, str):
-        names = [names]
-    names = tuple(str(n) for n in names)
-    if len(names) != count:
-        raise ValueError(f"`{what}` has {len(names)} names; the model has {count} {what}.")
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise ValueError(f"`{what}` repeats the names {dup}.")
-    return names
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import JacobianDerivative, Model, ModelEvaluation, check_names
+from ..names import check_names
+from .base import JacobianDerivative, Model, ModelEvaluation
 from .nonlinear import Nonlinearity, NonlinearityEvaluation, as_nonlinearity
 from .parametric import ConstantMatrix, ParametricMatrix, as_parametric
 

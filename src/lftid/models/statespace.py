@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 import sympy
 
-from lftid.models.base import JacobianDerivative, Model, ModelEvaluation, check_names
+from lftid.models.base import JacobianDerivative, Model, ModelEvaluation
 from lftid.models.symbolic import CompiledArray, as_expression, symbols_of
+from lftid.names import check_names
 
 __all__ = ["ExprLike", "StateSpaceModel"]
 

@@ -10,7 +10,7 @@ import scipy.signal
 
 from lftid import simulate
 from lftid.ase import EQ44_DEN, EQ44_NUM
-from lftid.benchmarks.generic_uav import (
+from lftid.cases.generic_uav import (
     MODE_DESCRIPTIONS,
     PAPER_MODE_NAMES,
     UAV_BE_TRUE,

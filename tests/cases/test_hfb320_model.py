@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from lftid.benchmarks.hfb320 import (
+from lftid.cases.hfb320 import (
     HFB320_CONSTANTS,
     HFB320_START,
     HFB320_X0,

@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from lftid.benchmarks.generic_uav import generic_uav
-from lftid.benchmarks.uav_study import LCO_INTEGRATOR, METHODS, run_study
+from lftid.cases.generic_uav import generic_uav
 from lftid.record import Record
 from lftid.simulate import simulate
+from lftid.studies.uav import LCO_INTEGRATOR, METHODS, run_study
 
 pytestmark = pytest.mark.slow
 

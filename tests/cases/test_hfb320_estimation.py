@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import least_squares
 
 import lftid
-from lftid.benchmarks.hfb320 import HFB320_START, HFB320_X0, hfb320_model, load_hfb320
+from lftid.cases.hfb320 import HFB320_START, HFB320_X0, hfb320_model, load_hfb320
 
 NAMES = list(HFB320_START)
 

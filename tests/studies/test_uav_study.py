@@ -9,7 +9,8 @@ import re
 import pytest
 from click.testing import CliRunner
 
-from lftid.benchmarks.uav_study import (
+from lftid.cli import cli
+from lftid.studies.uav.study import (
     METHODS,
     PAPER_TABLE4,
     StudySettings,
@@ -21,7 +22,6 @@ from lftid.benchmarks.uav_study import (
     classify,
     run_study,
 )
-from lftid.cli import cli
 
 CELL = re.compile(r"^(\d+(\*[a-z]*)?|[DMLSFE])$")
 

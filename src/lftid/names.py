@@ -1,0 +1,56 @@
+"""Names of signals, parameters and keys: defaults, validation, "did you mean".
+
+The lowest layer of the package: records, models, configuration and the
+command line all name things, and all check and suggest names the same way.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+
+__all__ = ["check_names", "default_names", "suggest"]
+
+
+def default_names(prefix: str, count: int) -> tuple[str, ...]:
+    """Names ``prefix1 .. prefixN`` used when the user gives none."""
+    return tuple(f"{prefix}{i + 1}" for i in range(count))
+
+
+def check_names(names: Sequence[str] | None, count: int, prefix: str,
+                what: str) -> tuple[str, ...]:
+    """Validate a list of signal names, or make default ones.
+
+    Parameters
+    ----------
+    names : sequence of str or None
+        The names given; None makes ``prefix1 .. prefixN``.
+    count : int
+        How many there must be.
+    prefix : str
+        Prefix of the default names.
+    what : str
+        What they name (``"states"``, ``"inputs"``...), for the error message.
+
+    Raises
+    ------
+    ValueError
+        Wrong count or repeated names.
+    """
+    if names is None:
+        return default_names(prefix, count)
+    if isinstance(names, str):
+        names = [names]
+    names = tuple(str(n) for n in names)
+    if len(names) != count:
+        raise ValueError(f"`{what}` has {len(names)} names; the model has {count} {what}.")
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ValueError(f"`{what}` repeats the names {dup}.")
+    return names
+
+
+def suggest(name: object, known: Iterable[object]) -> str:
+    """``" (did you mean 'x'?)"`` for the known name closest to `name`, or ``""``."""
+    match = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)
+    return f" (did you mean {match[0]!r}?)" if match else ""
