@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from .estimation.options import DEFAULTS
 from .io.data import FORMATS, DataError, format_of, load_record, read_channels
 from .models.base import Model
 from .names import suggest
@@ -791,7 +792,7 @@ def _resolve_record_simulate(raw: Any, key: str) -> dict[str, Any]:
                            "seed": _int(t.get("seed", 0), f"{key}.seed", lo=0),
                            "method": _str(t.get("method", "DOP853"), f"{key}.method",
                                           choices=_SIM_METHODS),
-                           "refine": _int(t.get("refine", 4), f"{key}.refine", lo=1)}
+                           "refine": _int(t.get("refine", DEFAULTS.refine), f"{key}.refine", lo=1)}
     if "params" in t:
         out["params"] = _number_map(t["params"], f"{key}.params")
     if "x0" in t:
@@ -828,7 +829,7 @@ def _resolve_estimate(raw: Any, n_records: int) -> dict[str, Any]:
     extra = _estimate_keywords()
     t = _table(raw, key, _EST_KEYS + extra)
     out: dict[str, Any] = {}
-    method = _str(t.get("method", "ql2"), f"{key}.method").lower()
+    method = _str(t.get("method", DEFAULTS.method), f"{key}.method").lower()
     if method not in PROCEDURES:
         raise ConfigError(f"{key}.method", f"unknown method {method!r}"
                                            f"{_suggest(method, PROCEDURES)}; choose one of "
@@ -871,15 +872,16 @@ def _resolve_estimate(raw: Any, n_records: int) -> dict[str, Any]:
             if not lo < hi:
                 raise ConfigError(bk, f"low {lo:g} must be below high {hi:g}.")
             out["bounds"][nm] = [lo, hi]
-    out["tol"] = _float(t.get("tol", 1e-3), f"{key}.tol", positive=True)
-    out["stop"] = _str(t.get("stop", "parameters"), f"{key}.stop",
+    out["tol"] = _float(t.get("tol", DEFAULTS.tol), f"{key}.tol", positive=True)
+    out["stop"] = _str(t.get("stop", DEFAULTS.stop), f"{key}.stop",
                        choices=("parameters", "cost"))
-    out["cost_tol"] = _float(t.get("cost_tol", 1e-8), f"{key}.cost_tol", positive=True)
-    out["max_steps"] = _int(t.get("max_steps", 100), f"{key}.max_steps", lo=1)
-    out["refine"] = _int(t.get("refine", 4), f"{key}.refine", lo=1)
+    out["cost_tol"] = _float(t.get("cost_tol", DEFAULTS.cost_tol), f"{key}.cost_tol",
+                             positive=True)
+    out["max_steps"] = _int(t.get("max_steps", DEFAULTS.max_steps), f"{key}.max_steps", lo=1)
+    out["refine"] = _int(t.get("refine", DEFAULTS.refine), f"{key}.refine", lo=1)
     if "max_step" in t:
         out["max_step"] = _float(t["max_step"], f"{key}.max_step", positive=True)
-    out["blowup"] = _float(t.get("blowup", 1e8), f"{key}.blowup", positive=True)
+    out["blowup"] = _float(t.get("blowup", DEFAULTS.blowup), f"{key}.blowup", positive=True)
     # Options left out stay lftid.estimate's defaults (and out of the resolved file).
     if "coloured_residuals" in t:
         out["coloured_residuals"] = _bool(t["coloured_residuals"], f"{key}.coloured_residuals")
@@ -943,7 +945,7 @@ def _resolve_simulate(raw: Any) -> dict[str, Any]:
     t = _table(raw, key, ("params", "x0", "method", "refine", "noise", "seed"))
     out: dict[str, Any] = {"method": _str(t.get("method", "DOP853"), f"{key}.method",
                                           choices=_SIM_METHODS),
-                           "refine": _int(t.get("refine", 4), f"{key}.refine", lo=1),
+                           "refine": _int(t.get("refine", DEFAULTS.refine), f"{key}.refine", lo=1),
                            "noise": _noise(t.get("noise", 0.0), f"{key}.noise"),
                            "seed": _int(t.get("seed", 0), f"{key}.seed", lo=0)}
     if "params" in t:

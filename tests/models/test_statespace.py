@@ -10,6 +10,7 @@ import pytest
 import sympy
 
 from lftid.models.statespace import StateSpaceModel
+from lftid.models.symbolic import as_expression
 
 W = np.array([0.3, 0.8, -1.2])  # a, b, c
 
@@ -325,3 +326,9 @@ def test_immutable_and_picklable():
         a, b = m.evaluate(t, x, W, u, order=1), other.evaluate(t, x, W, u, order=1)
         np.testing.assert_array_equal(a.fw, b.fw)
         np.testing.assert_array_equal(a.h, b.h)
+
+
+def test_a_python_builtin_name_is_a_clear_parse_error():
+    # sympify("all") is Python's `all`, not an expression (found by the config fuzz test)
+    with pytest.raises(ValueError, match="'all' is not an expression"):
+        as_expression("all", {"x": sympy.Symbol("x")}, "rhs.x")

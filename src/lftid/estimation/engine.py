@@ -31,6 +31,7 @@ from .covariance import Uncertainty, cramer_rao, noise_covariance
 from .globalization import Backtracking, LevenbergMarquardt
 from .linearize import Trajectory, _Evaluator
 from .lstsq import SingularInformationError, StepSolution, solve_step
+from .options import DEFAULTS
 from .procedures import QL2, Procedure
 from .result import Estimate, StepRecord, x0_label
 from .selection import choose_initial_states
@@ -59,11 +60,11 @@ class Stopping:
         Diverged when an estimated parameter leaves its bounds.
     """
 
-    rule: str = "parameters"
-    tol: float = 1e-3
-    cost_tol: float = 1e-8
-    max_steps: int = 100
-    blowup: float = 1e8
+    rule: str = DEFAULTS.stop
+    tol: float = DEFAULTS.tol
+    cost_tol: float = DEFAULTS.cost_tol
+    max_steps: int = DEFAULTS.max_steps
+    blowup: float = DEFAULTS.blowup
     bounds: dict[str, tuple[float, float]] | None = None
 
 

@@ -12,6 +12,7 @@ from ..models.base import Model
 from ..record import Record
 from .engine import Analysis, Problem, RecordProblem, Stopping, run
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
+from .options import DEFAULTS
 from .procedures import Procedure, get_procedure
 from .result import Estimate, StepRecord
 
@@ -23,15 +24,17 @@ ParamsLike = Mapping[str, float] | Sequence[float] | np.ndarray
 def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike, *,
              free: Sequence[str] | None = None,
              x0: ParamsLike | Sequence[ParamsLike] | None = None,
-             estimate_x0: str | Sequence[str] | Sequence[Sequence[str]] = "none",
-             method: str | Procedure = "ql2", weights: object = None, refine: int = 4,
-             max_step: float | None = None, tol: float = 1e-3, stop: str = "parameters",
-             cost_tol: float = 1e-8, max_steps: int = 100,
-             bounds: Mapping[str, tuple[float, float]] | None = None, blowup: float = 1e8,
-             coloured_residuals: bool = False, rcond_warning: float = 1e-12,
-             auto_rcond: float = 1e-10, damping: Backtracking | bool | None = None,
+             estimate_x0: str | Sequence[str] | Sequence[Sequence[str]] = DEFAULTS.estimate_x0,
+             method: str | Procedure = DEFAULTS.method, weights: object = None,
+             refine: int = DEFAULTS.refine, max_step: float | None = None,
+             tol: float = DEFAULTS.tol, stop: str = DEFAULTS.stop,
+             cost_tol: float = DEFAULTS.cost_tol, max_steps: int = DEFAULTS.max_steps,
+             bounds: Mapping[str, tuple[float, float]] | None = None,
+             blowup: float = DEFAULTS.blowup, coloured_residuals: bool = False,
+             rcond_warning: float = DEFAULTS.rcond_warning,
+             auto_rcond: float = DEFAULTS.auto_rcond, damping: Backtracking | bool | None = None,
              levenberg_marquardt: LevenbergMarquardt | bool | None = None,
-             segments: Segments | int | None = None, start: str | Blend = "simulation",
+             segments: Segments | int | None = None, start: str | Blend = DEFAULTS.start,
              continuation: Continuation | None = None,
              callback: Callable[[StepRecord], None] | None = None) -> Estimate:
     """Estimate parameters and initial states by quasi-linearization.

@@ -32,6 +32,10 @@ def as_expression(value: object, local: dict[str, sympy.Symbol], what: str) -> s
             expr = sympy.sympify(value, locals=dict(local))
         except Exception as exc:  # sympify evaluates text: any failure is a parse error
             raise ValueError(f"{what}: cannot parse {value!r}: {exc}") from None
+        if not isinstance(expr, sympy.Basic):
+            # sympify evaluates Python names: "all" or "print" give a function
+            raise ValueError(f"{what}: {value!r} is not an expression (it names the Python "
+                             f"object {expr!r}).")
     else:
         raise TypeError(f"{what}: expected a string or a sympy expression, got "
                         f"{type(value).__name__}.")
