@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from scipy.special import hankel2
 
-from lftid.ase.rfa import RFAResult, default_lag_roots, fit_rfa
+from lftid.ase import BeamWing
+from lftid.ase.rfa import RFAOptions, RFAResult, default_lag_roots, fit_rfa
 
 # 17 reduced frequencies from 1e-4 to 3.6, as in the paper's example (MATH.md section 7).
 K17 = np.concatenate([[1e-4], np.geomspace(0.02, 3.6, 16)])
@@ -344,3 +345,88 @@ def test_too_few_frequencies():
     Q = theodorsen_q(k, a=-0.4)
     with pytest.raises(ValueError, match="fewer than"):
         fit_rfa(k, Q, "roger", n_lags=4, exact_at_zero=False)
+
+
+# --------------------------------------------------- the joint refinement (least_squares)
+
+def _polish_cases() -> dict:
+    """Minimum-state fits of the tables above (and of a beam wing), each with the refinement."""
+    k0 = np.concatenate([[0.0], K17[1:]])
+    rng = np.random.default_rng(4)
+    kh = np.concatenate([[0.0], np.geomspace(0.01, 2.0, 20)])
+    Qh = roger_table(kh, [rng.standard_normal((3, 4)) for _ in range(3)],
+                     rng.standard_normal((3, 3, 4)), np.array([0.1, 0.4, 1.2]))
+    rng = np.random.default_rng(6)
+    Qw = roger_table(K17, [rng.standard_normal((3, 3)) for _ in range(3)],
+                     3 * rng.standard_normal((1, 3, 3)), np.array([0.3]))
+    Qw[:, 1, 1] *= 1e-3
+
+    def wing():
+        wing = BeamWing(4.0, 0.55, 0.35, 0.40, 8.0, 0.08, 2.0e4, 3.0e3, n_elements=8,
+                        flap=(2.0, 4.0), hinge=0.75, flap_mass_per_length=0.6,
+                        flap_inertia_per_length=0.002, flap_cg=0.8, hinge_stiffness=150.0)
+        return wing.aerodynamics(wing.modal_analysis(5, g=0.02)).table(k0)
+
+    return {
+        "theodorsen-2dof-optimised": lambda **kw: fit_rfa(
+            K17, theodorsen_q(K17, a=-0.4), n_lags=2, optimize_lags=True, **kw),
+        "theodorsen-3dof-optimised": lambda **kw: fit_rfa(
+            K17, theodorsen_q(K17, a=-0.4, c=0.6), n_lags=3, optimize_lags=True, **kw),
+        "theodorsen-3dof-default": lambda **kw: fit_rfa(k0, theodorsen_q(k0, a=-0.4, c=0.6),
+                                                        **kw),
+        "theodorsen-3dof-free-A0": lambda **kw: fit_rfa(
+            k0, theodorsen_q(k0, a=-0.4, c=0.6), exact_at_zero=False, **kw),
+        "roger-table-3-lags": lambda **kw: fit_rfa(kh, Qh, n_lags=3, **kw),
+        "magnitude-weighted": lambda **kw: fit_rfa(K17, Qw, lags=[0.3],
+                                                   magnitude_weighting=True, **kw),
+        "beam-wing-3-lags": lambda **kw: fit_rfa(wing().k, wing().Qh, n_lags=3, **kw),
+    }
+
+
+#: (max relative error, cost) of the same fits with the hand-written
+#: Levenberg-Marquardt refinement that scipy.optimize.least_squares replaced
+#: (recorded at commit b453042, before the change).
+HAND_WRITTEN_LM = {
+    "theodorsen-2dof-optimised": (0.0019425505321322306, 0.05031162398111891),
+    "theodorsen-3dof-optimised": (0.0006592811607450096, 0.004691402239801227),
+    "theodorsen-3dof-default": (0.01869303337003087, 5.526160530931203),
+    "theodorsen-3dof-free-A0": (0.01218377389987726, 2.426525753014058),
+    "roger-table-3-lags": (0.06333040337424584, 12.215227084466333),
+    "magnitude-weighted": (0.08173156871540274, 0.22062433977293963),
+    "beam-wing-3-lags": (0.06619947092176821, 46.14728046014447),
+}
+
+
+@pytest.mark.parametrize("case", list(HAND_WRITTEN_LM))
+def test_least_squares_refinement_is_as_accurate_as_the_hand_written_one(case):
+    res = _polish_cases()[case]()
+    err, cost = HAND_WRITTEN_LM[case]
+    # The same local minimum: the cost to round-off, the largest error (not
+    # what is minimised) to the digits that round-off in the cost moves.
+    assert res.cost <= cost * (1 + 1e-10)
+    assert res.max_relative_error <= err * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("case", ["theodorsen-3dof-free-A0", "beam-wing-3-lags"])
+def test_refined_fit_is_where_long_alternating_sweeps_go(case):
+    # Independent of the refinement: 20000 sweeps without it approach the
+    # same stationary point from above.
+    fit = _polish_cases()[case]
+    full = fit()
+    sweeps = fit(polish=False, max_iter=20000, tol=0)
+    assert full.info["polished"] and full.converged
+    assert full.cost <= sweeps.cost * (1 + 1e-9)
+    np.testing.assert_allclose(full.max_relative_error, sweeps.max_relative_error, rtol=1e-3)
+
+
+def test_options_record_the_keywords_and_refit_alike():
+    Q = theodorsen_q(K17, a=-0.4)
+    opts = RFAOptions(n_lags=2, exact_at_zero=False)
+    a = fit_rfa(K17, Q, **vars(opts))
+    b = fit_rfa(K17, Q, n_lags=2, exact_at_zero=False)
+    np.testing.assert_array_equal(a.D, b.D)
+    np.testing.assert_array_equal(a.A0, b.A0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.n_lags = 3  # type: ignore[misc]
+    with pytest.raises(ValueError, match="max_iter"):
+        RFAOptions(max_iter=0)
