@@ -102,10 +102,10 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: A ratchet: a module listed here must still break the rule (remove it when
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
-    "size": {"analysis/sweep.py", "ase/assembly.py", "ase/structure.py",
+    "size": {"analysis/sweep.py", "ase/structure.py",
              "cases/generic_uav.py", "config.py", "models/nonlinear.py",
              "studies/uav/study.py"},
-    "functions": {"ase/assembly.py", "config.py", "estimation/engine.py",
+    "functions": {"config.py", "estimation/engine.py",
                   "io/data.py", "models/statespace.py", "studies/uav/study.py"},
     "imports": {"analysis/sweep.py", "ase/flutter.py", "cli.py", "config.py", "demo.py",
                 "estimation/estimate.py", "io/results.py", "report/html.py", "report/plots.py",
