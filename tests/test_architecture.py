@@ -107,7 +107,7 @@ KNOWN: dict[str, set[str]] = {
              "studies/uav/study.py"},
     "functions": {"config.py", "estimation/engine.py",
                   "io/data.py", "models/statespace.py", "studies/uav/study.py"},
-    "imports": {"analysis/sweep.py", "ase/flutter.py", "cli.py", "config.py", "demo.py",
+    "imports": {"analysis/sweep.py", "cli.py", "config.py", "demo.py",
                 "estimation/estimate.py", "io/results.py", "report/html.py", "report/plots.py",
                 "studies/uav/study.py"},
     "layers": {"analysis/sweep.py", "io/results.py", "report/html.py"},

@@ -14,11 +14,12 @@ from __future__ import annotations
 import inspect
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+from matplotlib.figure import Figure
 from scipy.interpolate import CubicSpline
 
 __all__ = ["FlutterResult", "flutter", "k_method", "pk_flutter"]
@@ -95,8 +96,6 @@ class FlutterResult:
         -------
         matplotlib.figure.Figure
         """
-        from matplotlib.figure import Figure
-
         fig = Figure(figsize=(7.0, 6.0))
         ax_g, ax_f = fig.subplots(2, 1, sharex=True)
         nb = self.damping.shape[1]
@@ -315,6 +314,27 @@ def pk_flutter(
     value; as in any p-k code, two branches can end on the same root where
     roots come close (check ``eigenvalues`` if a branch looks odd).
     """
+    M, B, K = _structural_matrices(M, B, K)
+    n = M.shape[0]
+    b = _positive(b, "b")
+    rho = _positive(rho, "rho")
+    V = _speeds(speeds, allow_zero=False)
+    pk = _PK(M, B, K, _q_function(Q, n, extrapolate), b, rho, tol, max_iter, k_min)
+    P, conv = pk.branches(V)
+    if not conv.all():
+        bad = sorted({int(j) for j in np.nonzero(~conv)[1]})
+        warnings.warn(f"p-k iteration did not converge for branches {bad} at some speeds.",
+                      RuntimeWarning, stacklevel=2)
+
+    def refine_fn(j: int, i: int, Vf: float, pf: complex) -> tuple[float, complex]:
+        return pk.crossing(V, P, j, i, damping_threshold)
+
+    return _summarise(V, P, damping_threshold, refine_fn if refine else None, "pk", rho)
+
+
+def _structural_matrices(M: np.ndarray, B: np.ndarray | None, K: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``M``, ``B`` (zero for None) and ``K`` as float (n, n) arrays, checked."""
     M = np.asarray(M, dtype=float)
     n = M.shape[0]
     if M.shape != (n, n):
@@ -325,37 +345,54 @@ def pk_flutter(
     B = np.zeros((n, n)) if B is None else np.asarray(B, dtype=float)
     if B.shape != (n, n):
         raise ValueError(f"`B` has shape {B.shape}; expected ({n}, {n}).")
-    b = _positive(b, "b")
-    rho = _positive(rho, "rho")
-    V = _speeds(speeds, allow_zero=False)
-    Qf = _q_function(Q, n, extrapolate)
-    Minv = np.linalg.inv(M)
-    Z = np.zeros((n, n))
-    I = np.eye(n)
+    return M, B, K
 
-    def roots(Vs: float, k: float) -> np.ndarray:
-        q = 0.5 * rho * Vs * Vs
-        kk = max(k, k_min)
-        Qk = np.asarray(Qf(kk))
-        Ke = K - q * Qk.real
-        Be = B - q * (b / Vs) * Qk.imag / kk
-        A = np.block([[Z, I], [-Minv @ Ke, -Minv @ Be]])
+
+@dataclass(frozen=True, eq=False)
+class _PK:
+    """The p-k problem: ``[M p^2 + (B - q (b/V) Q_I/k) p + (K - q Q_R)] xi = 0``."""
+
+    M: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    Qf: Callable[[float], np.ndarray]
+    b: float
+    rho: float
+    tol: float
+    max_iter: int
+    k_min: float
+    Minv: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "Minv", np.linalg.inv(self.M))
+
+    def roots(self, Vs: float, k: float) -> np.ndarray:
+        """Eigenvalues [rad/s] of the first-order form at airspeed ``Vs`` with ``Q(ik)``."""
+        n = self.M.shape[0]
+        q = 0.5 * self.rho * Vs * Vs
+        kk = max(k, self.k_min)
+        Qk = np.asarray(self.Qf(kk))
+        Ke = self.K - q * Qk.real
+        Be = self.B - q * (self.b / Vs) * Qk.imag / kk
+        Z, I = np.zeros((n, n)), np.eye(n)
+        A = np.block([[Z, I], [-self.Minv @ Ke, -self.Minv @ Be]])
         return np.linalg.eigvals(A)
 
-    def solve(Vs: float, p0: complex) -> tuple[complex, bool]:
+    def solve(self, Vs: float, p0: complex) -> tuple[complex, bool]:
+        """The root near ``p0`` with a consistent ``k = |Im p| b / V``; whether it converged."""
         # Fixed point k = F(k) = |Im p(k)| b / V. Plain iteration converges
         # linearly and slowly for heavily damped roots; secant steps on
         # F(k) - k take over after the first iterations.
         p = complex(p0)
-        k = abs(p.imag) * b / Vs
+        k = abs(p.imag) * self.b / Vs
         hist: list[tuple[float, float]] = []
-        for it in range(max_iter):
-            ev = roots(Vs, k)
+        for it in range(self.max_iter):
+            ev = self.roots(Vs, k)
             ev = ev[ev.imag >= -1e-9 * np.max(np.abs(ev))]
             p_new = complex(ev[np.argmin(np.abs(ev - p))])
-            F = abs(p_new.imag) * b / Vs
+            F = abs(p_new.imag) * self.b / Vs
             r = F - k
-            if abs(r) <= tol * max(k, 1.0):
+            if abs(r) <= self.tol * max(k, 1.0):
                 return p_new, True
             hist.append((k, r))
             k_next = F
@@ -368,34 +405,34 @@ def pk_flutter(
             p, k = p_new, k_next
         return p, False
 
-    lam = np.sort(np.real(scipy.linalg.eigvals(K, M)))
-    w0 = np.sqrt(np.clip(lam, 0.0, None))
-    P = np.zeros((V.size, n), dtype=complex)
-    conv = np.ones((V.size, n), dtype=bool)
-    for j in range(n):
-        p = 1j * max(w0[j], 1e-6)
-        for i, Vs in enumerate(V):
-            p, ok = solve(Vs, p)
-            P[i, j] = p
-            conv[i, j] = ok
-    if not conv.all():
-        bad = sorted({int(j) for j in np.nonzero(~conv)[1]})
-        warnings.warn(f"p-k iteration did not converge for branches {bad} at some speeds.",
-                      RuntimeWarning, stacklevel=2)
+    def branches(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Roots ``P`` (ns, n) of every branch over the speeds, each started at its mode."""
+        n = self.M.shape[0]
+        lam = np.sort(np.real(scipy.linalg.eigvals(self.K, self.M)))
+        w0 = np.sqrt(np.clip(lam, 0.0, None))
+        P = np.zeros((V.size, n), dtype=complex)
+        conv = np.ones((V.size, n), dtype=bool)
+        for j in range(n):
+            p = 1j * max(w0[j], 1e-6)
+            for i, Vs in enumerate(V):
+                p, ok = self.solve(Vs, p)
+                P[i, j] = p
+                conv[i, j] = ok
+        return P, conv
 
-    def refine_fn(j, i, Vf, pf):
-        def p_at(Vs):
+    def crossing(self, V: np.ndarray, P: np.ndarray, j: int, i: int,
+                 threshold: float) -> tuple[float, complex]:
+        """Speed and root where branch ``j``'s damping crosses ``threshold`` in ``V[i-1:i+1]``."""
+        def p_at(Vs: float) -> complex:
             w = (Vs - V[i - 1]) / (V[i] - V[i - 1])
             guess = P[i - 1, j] + w * (P[i, j] - P[i - 1, j])
-            return solve(Vs, guess)[0]
+            return self.solve(Vs, guess)[0]
 
-        def f(Vs):
-            return float(_damping(p_at(Vs))) - damping_threshold
+        def f(Vs: float) -> float:
+            return float(_damping(p_at(Vs))) - threshold
 
         Vr = scipy.optimize.brentq(f, V[i - 1], V[i], xtol=1e-10 * V[i], rtol=1e-12)
         return Vr, p_at(Vr)
-
-    return _summarise(V, P, damping_threshold, refine_fn if refine else None, "pk", rho)
 
 
 # ----------------------------------------------------------------------- k --
