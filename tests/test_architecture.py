@@ -102,7 +102,7 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: A ratchet: a module listed here must still break the rule (remove it when
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
-    "size": {"analysis/sweep.py", "ase/structure.py",
+    "size": {"analysis/sweep.py",
              "cases/generic_uav.py", "config.py", "models/nonlinear.py",
              "studies/uav/study.py"},
     "functions": {"config.py", "estimation/engine.py",

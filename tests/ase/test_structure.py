@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from lftid.ase import BeamWing, ModalModel, ModeShapes, Structure, structural_damping
+from lftid.ase import (
+    BeamWing,
+    ModalModel,
+    ModeShapes,
+    Structure,
+    structural_damping,
+    theodorsen_section,
+)
 
 BETA_L_CANTILEVER = np.array([1.8751040687, 4.6940911330, 7.8547574382])
 BETA_L_FREE_FREE = np.array([4.7300407449, 7.8532046241])
@@ -160,7 +167,6 @@ def test_beam_wing_with_flap():
     gaf = wing.aerodynamics(modal).table([0.0, 0.5])
     assert gaf.Q.shape == (2, 3, 3)
     # Steady hinge moment of the control mode: the flap's own Q_beta_beta times its span.
-    from lftid.ase import theodorsen_section
     Qs = theodorsen_section(0.0, wing.b, wing.a, 2 * 0.8 - 1)
     assert gaf.Q[0, 2, 2] == pytest.approx(span * Qs[2, 2], rel=1e-12)
     rigid = BeamWing(6.096, 1.8288, 0.33, 0.43, 35.71, 8.64, 9.77e6, 0.99e6, n_elements=10,

@@ -26,7 +26,7 @@ from lftid.ase.assembly import (
 )
 from lftid.ase.flutter import FlutterResult, flutter, k_method, pk_flutter
 from lftid.ase.modal import ModalModel, ModeShapes, structural_damping
-from lftid.ase.rfa import RFAResult, default_lag_roots, fit_rfa
+from lftid.ase.rfa import RFAOptions, RFAResult, default_lag_roots, fit_rfa
 from lftid.ase.structure import DOF_NAMES, BeamWing, Structure
 from lftid.ase.tables import (
     check_aero_table,
@@ -49,6 +49,7 @@ __all__ = [
     "Link",
     "ModalModel",
     "ModeShapes",
+    "RFAOptions",
     "RFAResult",
     "Sensor",
     "Strip",
