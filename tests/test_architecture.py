@@ -114,6 +114,12 @@ KNOWN: dict[str, set[str]] = {
 }
 
 
+def test_every_known_violation_names_a_module_that_exists():
+    stale = sorted(f"{rule}: {rel}" for rule, rels in KNOWN.items() for rel in rels
+                   if not (SRC / rel).is_file())
+    assert not stale, f"KNOWN names modules that no longer exist: {stale}"
+
+
 def _check(rule: str, path: Path, problems: list[str]) -> None:
     rel = str(path.relative_to(SRC))
     if rel in KNOWN[rule]:
