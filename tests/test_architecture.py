@@ -103,7 +103,7 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
     "size": {"analysis/sweep.py", "ase/assembly.py", "ase/rfa.py", "ase/structure.py",
-             "cases/generic_uav.py", "config.py", "models/nonlinear.py",
+             "config.py", "models/nonlinear.py",
              "studies/uav/study.py"},
     "functions": {"ase/assembly.py", "ase/rfa.py", "config.py", "estimation/engine.py",
                   "io/data.py", "models/statespace.py", "studies/uav/study.py"},
