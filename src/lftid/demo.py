@@ -22,6 +22,7 @@ from .cases.cubic_damper import (
 )
 from .estimation import estimate
 from .io.atomic import atomic_write_text
+from .studies.uav import run_study
 
 __all__ = ["DEFAULT_REPORT", "run_cubic_demo", "run_demo"]
 
@@ -55,8 +56,6 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
     dict
         The content of ``results.json`` (see :func:`~lftid.studies.uav.run_study`).
     """
-    from .studies.uav import run_study
-
     return run_study(DEFAULT_REPORT if out is None else out, quick=quick, quiet=quiet,
                      workers=workers, resume=resume)
 

@@ -1,0 +1,101 @@
+"""The study from start to end: :func:`run_study` and its sequence of stages."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from .cluster import _cluster
+from .data import _data
+from .histories import _histories
+from .report import _clean, _write
+from .responses import _responses
+from .settings import StudySettings, _Protocol
+from .state import _Study
+from .sweeps import _known_x0_protocol, _sweeps
+from .tables import _build, _table2, _table3
+from .verdict import _verdict
+
+
+def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quiet: bool = False,
+              workers: int | None = None, *, settings: StudySettings | None = None,
+              resume: bool = False) -> dict[str, Any]:
+    """Run the paper's section VI study on the generic UAV and write the report.
+
+    Parameters
+    ----------
+    out : path-like
+        Report folder: ``report.md``, ``results.json`` and the PNG figures.
+    quick : bool
+        A much smaller study (the paper's be grid only, a 3 x 3 map, one
+        aid, short responses): for tests, well under a minute.
+    quiet : bool
+        Print nothing (by default the tables are printed as they are made).
+    workers : int, optional
+        Dask workers for the sweeps (default ``min(2, cpu_count)`` worker
+        processes; 0 runs them in a plain loop here).
+    settings : StudySettings, optional
+        Overrides ``quick``.
+    resume : bool
+        Continue an interrupted study in ``out``. Every sweep writes each
+        finished estimation to ``out/sweeps/`` as it completes; with
+        ``resume`` those are read back instead of run again (a sweep whose
+        tasks differ, e.g. other settings, is refused). Without it an old
+        ``out/sweeps/`` is cleared first. A finished study removes the
+        folder: its results are in ``results.json``.
+
+    Returns
+    -------
+    dict
+        The content of ``results.json``: every table, each run's outcome,
+        the aid comparison, the verdict on the paper's conclusions and the
+        timings.
+    """
+    t_start = time.perf_counter()
+    s = settings or (StudySettings.quick() if quick else StudySettings())
+    st = _Study(Path(out), s, quiet, resume=resume)
+    st.out.mkdir(parents=True, exist_ok=True)
+    if not resume:
+        shutil.rmtree(st.sweeps, ignore_errors=True)
+    st.say(f"lftid demo: the paper's section VI study on the generic UAV "
+           f"({'quick' if quick and settings is None else 'full'} version) -> {st.out}")
+
+    def stage(name: str, fn: Callable[[], Any]) -> Any:
+        t0 = time.perf_counter()
+        res = fn()
+        st.timings[name] = round(time.perf_counter() - t0, 3)
+        return res
+
+    stage("model", lambda: _build(st))
+    stage("responses", lambda: _responses(st))
+    stage("data", lambda: _data(st))
+    sets = stage("table2", lambda: _table2(st))
+    correct = stage("table3", lambda: _table3(st, sets))
+    paper = _Protocol("", "IC set 3 from x0 = 0", tuple(sets["3"]), None, correct,
+                      "IC set 3 from x0 = 0: the paper's protocol", s.aids)
+    with _cluster(workers, st.notes) as scheduler:
+        outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, paper))
+        if s.known_x0:
+            stage("aids_known_x0", lambda: _sweeps(st, scheduler, _known_x0_protocol(st)))
+    stage("histories", lambda: _histories(st, sets["3"], correct, outcomes))
+    stage("verdict", lambda: _verdict(st, outcomes))
+    st.timings["total"] = round(time.perf_counter() - t_start, 3)
+    st.results["timings"] = st.timings
+    st.results["notes"] = st.notes
+    st.results["figures"] = st.figures
+    st.results["settings"] = _clean(asdict(s))
+    st.results["quick"] = bool(quick and settings is None)
+    st.results["runs_read_back"] = st.reused
+    if st.reused:
+        st.notes.append(f"{st.reused} estimations were read back from an interrupted run "
+                        "(resume), so the timings count only the rest")
+    doc = _write(st)
+    # every result is in results.json now; the per-run files were for --resume
+    shutil.rmtree(st.sweeps, ignore_errors=True)
+    st.say(f"\nwall time {st.timings['total']:.1f} s; report: {st.out / 'report.md'}")
+    return doc

@@ -1,0 +1,77 @@
+"""The state the stages of the study share: the model, the data, and what they write."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from lftid.cases.generic_uav import GenericUAV
+from lftid.estimation import estimate
+from lftid.estimation.result import Estimate
+from lftid.record import Record
+from lftid.report.plots import save_png
+
+from .settings import AIDS, StudySettings
+
+
+@dataclass
+class _Study:
+    """State shared by the stages of the study."""
+
+    out: Path
+    settings: StudySettings
+    quiet: bool
+    resume: bool = False
+    reused: int = 0
+    uav: GenericUAV = field(init=False)
+    truth: dict[str, float] = field(init=False)
+    record: Record = field(init=False)
+    x0_true: np.ndarray = field(init=False)
+    results: dict[str, Any] = field(default_factory=dict)
+    md: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    figures: list[str] = field(default_factory=list)
+
+    # -- helpers ------------------------------------------------------------------
+
+    @property
+    def sweeps(self) -> Path:
+        """Where the sweeps keep their finished runs until the study ends."""
+        return self.out / "sweeps"
+
+    def say(self, text: str = "") -> None:
+        if not self.quiet:
+            print(text, flush=True)
+
+    def figure(self, fig: Figure, name: str) -> str:
+        save_png(fig, self.out / name)
+        self.figures.append(name)
+        return name
+
+    def guess(self, th: float, be: float) -> dict[str, float]:
+        t = self.truth
+        return {"th1": th * t["th1"], "th2": th * t["th2"], "be": be * t["be"]}
+
+    def options(self, states: Sequence[str], method: str, aid: str = "plain",
+                x0: np.ndarray | None = None, **extra: Any) -> dict[str, Any]:
+        s = self.settings
+        x0 = np.zeros(self.uav.lft.n_states) if x0 is None else x0
+        opts = dict(x0=x0, estimate_x0=list(states),
+                    method=method, max_steps=s.max_steps, tol=s.tol)
+        opts.update(AIDS[aid]())
+        opts.update(extra)
+        return opts
+
+    def estimate(self, guess: Mapping[str, float], states: Sequence[str], method: str,
+                 aid: str = "plain", **extra: Any) -> Estimate:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return estimate(self.uav.lft, self.record, guess,
+                            **self.options(states, method, aid, **extra))
