@@ -10,18 +10,12 @@ import pytest
 from click.testing import CliRunner
 
 from lftid.cli import cli
-from lftid.studies.uav.study import (
-    METHODS,
-    PAPER_TABLE4,
-    StudySettings,
-    _adaptive_check,
-    _build,
-    _data,
-    _slug,
-    _Study,
-    classify,
-    run_study,
-)
+from lftid.studies.uav import METHODS, PAPER_TABLE4, StudySettings, classify, run_study
+from lftid.studies.uav.data import _data
+from lftid.studies.uav.settings import _slug
+from lftid.studies.uav.state import _Study
+from lftid.studies.uav.table4 import _adaptive_check
+from lftid.studies.uav.tables import _build
 
 CELL = re.compile(r"^(\d+(\*[a-z]*)?|[DMLSFE])$")
 
@@ -113,8 +107,15 @@ def test_table3(study):
     _, res = study
     t3 = res["table3"]["sets"]
     assert {"1", "2", "3", "auto"} <= set(t3) <= {"1", "2", "3", "3_paper_rule", "auto"}
+    # each row estimated the states of its set: Table 2's sets, and for "auto" the
+    # states estimate_x0="auto" reported choosing (its warning, kept in results.json)
+    assert t3["1"]["states"] == []
+    (warning,) = res["table3"]["auto_warning"]
+    auto = re.findall(r"'(\w+)'", warning[warning.index("chose"):])
+    assert auto and sorted(t3["auto"]["states"]) == sorted(auto)
     for key, row in t3.items():
-        assert row["states"] == (res["ic_sets"].get(key) or row["states"])
+        if key != "auto":
+            assert row["states"] == res["ic_sets"][key]
         for k in ("th1", "th2", "be", "J/N", "rcond_V1", "rcond_V1_scaled"):
             assert isinstance(row[k], float), (key, k)
         assert row["converged"]

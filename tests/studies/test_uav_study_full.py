@@ -1,4 +1,4 @@
-"""The full UAV study (`lftid demo`), run once for every slow test of this module.
+"""The full UAV study (`lftid demo`), run once a session (``full_study`` in conftest.py).
 
 About five minutes on 2 cores: marked ``slow`` (``make bench`` runs it). The quick
 version's structure is tested in ``test_uav_study.py``; here the numbers the README
@@ -15,33 +15,27 @@ import pytest
 from lftid.cases.generic_uav import generic_uav
 from lftid.record import Record
 from lftid.simulate import simulate
-from lftid.studies.uav import LCO_INTEGRATOR, METHODS, run_study
+from lftid.studies.uav import LCO_INTEGRATOR, METHODS
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def full(tmp_path_factory):
-    out = tmp_path_factory.mktemp("uav-study-full")
-    return run_study(out, quiet=True)
-
-
-def test_plain_kogan_reaches_the_truth_from_most_of_the_papers_guesses(full):
+def test_plain_kogan_reaches_the_truth_from_most_of_the_papers_guesses(full_study):
     # the paper: Kogan 6 of 8 to the truth at th = 1.5 th_true (2 to another solution)
-    cells = full["table4"]["paper_grid"]["ours"]["kogan"]
+    cells = full_study["table4"]["paper_grid"]["ours"]["kogan"]
     assert sum(c.isdigit() for c in cells) >= 6, cells
 
 
-def test_the_limit_cycle_follows_the_harmonic_balance(full):
+def test_the_limit_cycle_follows_the_harmonic_balance(full_study):
     # one-harmonic balance of the cubic damper: amplitude sqrt(4 be_c / 3 be) / w
-    lco = full["responses"]["lco"]
+    lco = full_study["responses"]["lco"]
     for r in lco["rows"]:
         assert r["rotation_amplitude"] == pytest.approx(
             r["rotation_amplitude_harmonic_balance"], rel=0.1)
     assert lco["log_slope"] == pytest.approx(-0.5, abs=0.05)
 
 
-def test_the_fixed_grid_limit_cycle_equals_the_adaptive_one(full):
+def test_the_fixed_grid_limit_cycle_equals_the_adaptive_one(full_study):
     """The study simulates the cycle with RK4 on its 0.5 ms grid; DOP853 is the reference."""
     assert LCO_INTEGRATOR == "RK4"
     uav = generic_uav()
@@ -55,25 +49,25 @@ def test_the_fixed_grid_limit_cycle_equals_the_adaptive_one(full):
         r = rot - np.polyval(np.polyfit(t[late], rot, 2), t[late])
         amp[method] = 0.5 * (r.max() - r.min())
     assert amp[LCO_INTEGRATOR] == pytest.approx(amp["DOP853"], rel=1e-5)
-    row = next(r for r in full["responses"]["lco"]["rows"]
+    row = next(r for r in full_study["responses"]["lco"]["rows"]
                if math.isclose(r["be"], uav.true_parameters["be"]))
     assert row["rotation_amplitude"] == pytest.approx(amp["DOP853"], rel=1e-4)
 
 
-def test_every_truth_run_fits_to_the_correct_cost(full):
-    j_star = full["table3"]["sets"]["3"]["J/N"]
-    for r in full["runs"]:
+def test_every_truth_run_fits_to_the_correct_cost(full_study):
+    j_star = full_study["table3"]["sets"]["3"]["J/N"]
+    for r in full_study["runs"]:
         if r["outcome"] == "truth":
             assert r["cost"] == pytest.approx(j_star, rel=1e-2)
     # the solutions reached elsewhere fit worse than the correct one, as the paper's
     # other solution does (J/N 13 times its correct one)
-    for o in full["other_solutions"]:
+    for o in full_study["other_solutions"]:
         assert o["J/N"] > j_star
 
 
-def test_the_verdict_counts_come_from_the_runs(full):
-    grid = [r for r in full["runs"] if r["grid"] == "line" and r["aid"] == "plain"
-            and any(math.isclose(r["be"], b) for b in full["settings"]["be_paper"])]
-    counts = full["verdict"]["paper_grid"]["comparison"]["truth"]
+def test_the_verdict_counts_come_from_the_runs(full_study):
+    grid = [r for r in full_study["runs"] if r["grid"] == "line" and r["aid"] == "plain"
+            and any(math.isclose(r["be"], b) for b in full_study["settings"]["be_paper"])]
+    counts = full_study["verdict"]["paper_grid"]["comparison"]["truth"]
     for mt in METHODS:
         assert counts[mt] == sum(r["outcome"] == "truth" for r in grid if r["method"] == mt)

@@ -6,10 +6,9 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from lftid.cases.generic_uav import GenericUAV
 from lftid.estimation import estimate
@@ -18,6 +17,9 @@ from lftid.record import Record
 from lftid.report.plots import save_png
 
 from .settings import AIDS, StudySettings
+
+if TYPE_CHECKING:  # matplotlib is the figures module's business
+    from matplotlib.figure import Figure
 
 
 @dataclass
