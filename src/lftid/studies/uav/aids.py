@@ -16,6 +16,7 @@ from .state import _Study
 
 def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
                protocol: _Protocol) -> dict[str, Any]:
+    """Section 6 (or 8): each aid's share of starts reaching the truth, per grid and method."""
     s, g = st.settings, protocol.grid
     rows, data = [], []
     n_coarse = len(s.map_th_factors[::s.aid_map_stride])

@@ -18,7 +18,21 @@ from lftid.analysis.sweep import kept_environment
 
 @contextlib.contextmanager
 def _cluster(workers: int | None, notes: list[str]) -> Iterator[Any]:
-    """A small local Dask cluster for the sweeps (``workers=0``: a plain loop)."""
+    """A small local Dask cluster for the sweeps (``workers=0``: a plain loop).
+
+    Parameters
+    ----------
+    workers : int or None
+        Worker processes (None: ``min(2, cpu_count)``; 0: no Dask, the
+        scheduler ``"serial"``).
+    notes : list of str
+        Where a fallback to threads is noted for the report.
+
+    Yields
+    ------
+    distributed.Client or str
+        The ``scheduler`` argument of :func:`lftid.analysis.sweep.sweep`.
+    """
     if workers == 0:
         yield "serial"
         return

@@ -95,6 +95,7 @@ def wrap(name: str, width: int = 22) -> str:
 
 def history(runs: Mapping[str, Estimate], correct: Mapping[str, float],
                     title: str) -> Figure:
+    """Figs. 9-10: each method's parameters (over the correct ones) and J/N, step by step."""
     names = list(correct)
     fig = Figure(figsize=(11.0, 6.5), layout="constrained")
     axes = fig.subplots(2, 2).ravel()

@@ -16,6 +16,7 @@ from .state import _Study
 
 def _histories(st: _Study, states: list[str], correct: dict[str, float],
                outcomes: Sequence[_Outcome]) -> None:
+    """Figs. 9-10: the histories from the start nearest the paper's of each kind."""
     s = st.settings
     plain = [o for o in outcomes if o.aid == "plain" and o.grid != "truth"]
     starts: dict[tuple[float, float], dict[str, str]] = {}

@@ -66,6 +66,7 @@ class _Outcome:
 
 
 def _outcome(run: Mapping[str, Any], correct: Mapping[str, float], rtol: float) -> _Outcome:
+    """What the study keeps of one sweep run, classified against ``correct``."""
     lab = run["label"]
     est = run.get("estimate") or {}
     return _Outcome(grid=lab["grid"], aid=lab["aid"], method=lab["method"], th=float(lab["th"]),
@@ -79,6 +80,7 @@ def _outcome(run: Mapping[str, Any], correct: Mapping[str, float], rtol: float) 
 
 
 def _score(outs: Sequence[_Outcome]) -> tuple[float, float]:
+    """Share of ``outs`` reaching the truth, then minus their median re-simulations."""
     hit = [o for o in outs if o.outcome == "truth"]
     sims = float(np.median([o.n_simulations for o in hit])) if hit else float("inf")
     return (len(hit) / max(len(outs), 1), -sims)
@@ -132,6 +134,7 @@ def _mark_other_solutions(names: Sequence[str],
 
 
 def _letters(k: int) -> str:
+    """The ``k``-th id of another solution: a, b, ..., z, aa, ab, ..."""
     s = ""
     k += 1
     while k:
@@ -156,6 +159,7 @@ def _mark_same_as_plain(outcomes: Sequence[_Outcome]) -> None:
 
 def _line(outcomes: Sequence[_Outcome], grid: str, aid: str, method: str,
           be: Sequence[float]) -> list[_Outcome | None]:
+    """The runs of one grid, aid and method at the guesses ``be`` (None where none ran)."""
     pos = {o.be: o for o in outcomes if o.grid == grid and o.aid == aid and o.method == method}
     return [next((v for k, v in pos.items() if math.isclose(k, b)), None) for b in be]
 
@@ -167,6 +171,7 @@ COUNTS: dict[str, str] = {"steps": "steps (linear least-squares solves)",
 
 
 def _stats(outs: Sequence[_Outcome]) -> dict[str, Any]:
+    """Counts, medians and agreements with the plain runs over a set of runs."""
     hit = [o for o in outs if o.outcome == "truth"]
     same = [o.same_as_plain for o in outs if o.same_as_plain is not None]
     kept = [o.outcome == "truth" for o in outs if o.plain_outcome == "truth"]

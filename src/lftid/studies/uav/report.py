@@ -29,6 +29,7 @@ def _write(st: _Study) -> dict[str, Any]:
 
 
 def _md_table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A Markdown table: header ``head``, one line per row."""
     lines = ["| " + " | ".join(str(h) for h in head) + " |",
              "|" + "|".join("---" for _ in head) + "|"]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
@@ -36,6 +37,7 @@ def _md_table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def _num(v: float) -> str:
+    """A number as the tables print it, ``-`` when not finite."""
     return "-" if not np.isfinite(v) else f"{v:g}"
 
 

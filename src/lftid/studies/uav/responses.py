@@ -180,6 +180,7 @@ def _nonlinear_response(st: _Study, early_linear: float, md: list[str]
 
 
 def _lco_frequency(t: np.ndarray, rot: np.ndarray) -> float:
+    """Frequency of the cycle [Hz], the rotation's quadratic drift removed."""
     return _frequency(t, rot - np.polyval(np.polyfit(t, rot, 2), t))
 
 

@@ -57,6 +57,7 @@ LCO_INTEGRATOR = "RK4"
 
 
 def _factors(start: float, stop: float, step: float) -> tuple[float, ...]:
+    """``start, start + step, ..., stop``, rounded so that grid values compare equal."""
     n = round((stop - start) / step) + 1
     return tuple(round(start + i * step, 10) for i in range(n))
 
@@ -200,4 +201,5 @@ class _Protocol:
 
 
 def _slug(name: str) -> str:
+    """``name`` as a file-name part: lower case, other characters as ``_``."""
     return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()

@@ -49,20 +49,24 @@ class _Study:
         return self.out / "sweeps"
 
     def say(self, text: str = "") -> None:
+        """Print ``text`` unless quiet."""
         if not self.quiet:
             print(text, flush=True)
 
     def figure(self, fig: Figure, name: str) -> str:
+        """Save ``fig`` as ``out/name`` and list it among the figures; returns ``name``."""
         save_png(fig, self.out / name)
         self.figures.append(name)
         return name
 
     def guess(self, th: float, be: float) -> dict[str, float]:
+        """Parameters at ``th`` times the true ``th1, th2`` and ``be`` times the true be."""
         t = self.truth
         return {"th1": th * t["th1"], "th2": th * t["th2"], "be": be * t["be"]}
 
     def options(self, states: Sequence[str], method: str, aid: str = "plain",
                 x0: np.ndarray | None = None, **extra: Any) -> dict[str, Any]:
+        """Keyword arguments of :func:`lftid.estimate` for one run of the study."""
         s = self.settings
         x0 = np.zeros(self.uav.lft.n_states) if x0 is None else x0
         opts = dict(x0=x0, estimate_x0=list(states),
@@ -73,6 +77,7 @@ class _Study:
 
     def estimate(self, guess: Mapping[str, float], states: Sequence[str], method: str,
                  aid: str = "plain", **extra: Any) -> Estimate:
+        """One estimation on the study's data, overflow warnings of diverging runs silenced."""
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
             return estimate(self.uav.lft, self.record, guess,

@@ -41,6 +41,7 @@ def _known_x0_protocol(st: _Study) -> _Protocol:
 
 
 def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
+    """Every sweep of a protocol, then its tables and maps; returns the runs' outcomes."""
     s = st.settings
     m, rec, g = st.uav.lft, st.record, protocol.grid
     grids: list[tuple[str, str, str, float, float]] = []

@@ -21,6 +21,7 @@ from .state import _Study
 
 
 def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float]) -> None:
+    """Section 5, Table 4: steps to convergence on the paper's grid and the finer ones."""
     s = st.settings
     be_true = st.truth["be"]
     letters = len(st.results["other_solutions"]) > 1
@@ -149,6 +150,7 @@ def _adaptive_check(st: _Study, correct: Mapping[str, float],
 
 def _line_map(outcomes: Sequence[_Outcome], grid: str, be: Sequence[float],
               be_true: float) -> ConvergenceMap:
+    """The runs along a be line as a convergence map (methods by be guesses)."""
     shape = (len(METHODS), len(be))
     steps = np.full(shape, np.nan)
     status = np.full(shape, "", dtype=object)

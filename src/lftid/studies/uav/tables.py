@@ -37,6 +37,7 @@ from .state import _Study
 
 
 def _build(st: _Study) -> None:
+    """The model (its summary in results.json, the report's introduction) and Table 1."""
     st.uav = generic_uav()
     st.truth = dict(st.uav.true_parameters)
     m = st.uav.lft
@@ -117,6 +118,7 @@ def _table1(st: _Study) -> None:
 
 
 def _table2(st: _Study) -> dict[str, list[str]]:
+    """Table 2, the sensitivities at the guesses, and the initial-condition sets."""
     s = st.settings
     m = st.uav.lft
     g = st.guess(s.th_factor, s.be_table2)

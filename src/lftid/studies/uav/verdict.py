@@ -70,6 +70,7 @@ def _claims(c: dict[str, Any]) -> dict[str, str]:
 
 
 def _describe(name: str, c: dict[str, Any], v: dict[str, str]) -> str:
+    """One sentence per set of starts: the counts and medians behind the claims."""
     t = c["truth"]
     n = c["n"]
     parts = [f"{name} ({n} starts): QL2 reaches the correct solution from {t['ql2']}, "
@@ -90,6 +91,7 @@ def _describe(name: str, c: dict[str, Any], v: dict[str, str]) -> str:
 
 
 def _verdict(st: _Study, outcomes: Sequence[_Outcome]) -> None:
+    """Section 10: the paper's conclusions, tested on each set of starts and count."""
     s = st.settings
     sets: list[tuple[str, str, list[_Outcome]]] = []
     paper_be = [b for b in s.be_line if any(math.isclose(b, p) for p in s.be_paper)]
