@@ -7,8 +7,8 @@ The rules (README, "Architecture"):
   (a line starting ``Kept whole:``);
 * no import inside a function except of an optional dependency;
 * no lower layer imports a higher one:
-  record/status/io < models < numerics/simulate < estimation < analysis/ase
-  < report/io.results < cases < config/studies/demo < cli.
+  record/status/io < models < numerics/simulate < estimation/io.results
+  < analysis/ase < report < cases < config/studies/demo < cli.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ OPTIONAL = {"numba", "pyNastran", "casadi", "jax", "cupy", "h5py", "scipy.io"}
 #: longer dotted name where one module of a room sits higher than the rest.
 LAYERS = {
     "status": 0, "names": 0, "record": 0, "io": 0, "_version": 0,
-    "io.results": 5,
+    "io.results": 3,
     "models": 1,
     "numerics": 2, "grid": 2, "simulate": 2,
     "estimation": 3,
@@ -102,15 +102,14 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: A ratchet: a module listed here must still break the rule (remove it when
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
-    "size": {"analysis/sweep.py", "ase/assembly.py", "ase/rfa.py", "ase/structure.py",
+    "size": {"ase/assembly.py", "ase/rfa.py", "ase/structure.py",
              "cases/generic_uav.py", "config.py", "models/nonlinear.py",
              "studies/uav/study.py"},
     "functions": {"ase/assembly.py", "ase/rfa.py", "config.py", "estimation/engine.py",
                   "io/data.py", "models/statespace.py", "studies/uav/study.py"},
-    "imports": {"analysis/sweep.py", "ase/flutter.py", "cli.py", "config.py", "demo.py",
-                "estimation/estimate.py", "io/results.py", "report/html.py", "report/plots.py",
+    "imports": {"ase/flutter.py", "config.py", "demo.py", "estimation/estimate.py",
                 "studies/uav/study.py"},
-    "layers": {"analysis/sweep.py", "io/results.py", "report/html.py"},
+    "layers": set(),
 }
 
 

@@ -23,7 +23,11 @@ from ..models.base import Model
 from ..record import Record
 from ..simulate import integrate_fixed
 
-__all__ = ["SensitivityTable", "sensitivity"]
+__all__ = ["SensitivityTable", "SimulationFailedError", "sensitivity"]
+
+
+class SimulationFailedError(ValueError):
+    """The model could not be simulated at the given point (so it has no sensitivities)."""
 
 
 @dataclass(frozen=True)
@@ -79,8 +83,9 @@ class SensitivityTable:
 
 def sensitivity(model: Model, records: Record | Sequence[Record],
                 params: Mapping[str, float] | Sequence[float] | np.ndarray,
-                x0: object = None, *, refine: int = 4,
-                max_step: float | None = None) -> SensitivityTable:
+                x0: object = None, *, free: Sequence[str] | None = None,
+                estimate_x0: str | Sequence[str] | Sequence[Sequence[str]] = "all",
+                refine: int = 4, max_step: float | None = None) -> SensitivityTable:
     """Sensitivities ``Yz = dy/dz0`` of the nonlinear model at the given point.
 
     Parameters
@@ -92,12 +97,26 @@ def sensitivity(model: Model, records: Record | Sequence[Record],
         Parameters at which to evaluate (e.g. the initial guesses).
     x0 : mapping, array_like or a sequence of them, optional
         Initial states (default zero), one for all records or one per record.
+    free : sequence of str, optional
+        The parameters to tabulate, as :func:`lftid.estimate` takes them
+        (default: all).
+    estimate_x0 : {"all", "none", "auto"} or sequence of str, or one per record
+        The initial states to tabulate, as :func:`lftid.estimate` takes them
+        (``"auto"``: all, the candidates it chooses from; one list per
+        record: the states of any of them).
     refine, max_step : int, float
         The estimator's integration grid.
 
     Returns
     -------
     SensitivityTable
+
+    Raises
+    ------
+    SimulationFailedError
+        When the model cannot be simulated at ``params`` on a record.
+    ValueError
+        For unknown names, or nothing to tabulate.
     """
     recs = [records] if isinstance(records, Record) else list(records)
     w = model.parameter_vector(params)
@@ -107,7 +126,12 @@ def sensitivity(model: Model, records: Record | Sequence[Record],
         x0s = [model.state_vector(x0) for _ in recs]
     else:
         x0s = [model.state_vector(v, f"x0[{i}]") for i, v in enumerate(x0)]
-    n, nw = model.n_states, model.n_parameters
+    w_cols = np.array(model.index_of("parameter", list(free)) if free is not None
+                      else np.arange(model.n_parameters), dtype=int)
+    x_cols = _chosen_states(model, estimate_x0)
+    nw = w_cols.size
+    if nw + x_cols.size == 0:
+        raise ValueError("nothing to tabulate: `free` is empty and `estimate_x0` is 'none'.")
     out = []
     for rec, x0v in zip(recs, x0s, strict=True):
         if rec.n_inputs != model.n_inputs:
@@ -117,16 +141,32 @@ def sensitivity(model: Model, records: Record | Sequence[Record],
         ev = grid.evaluation_points(rec)
         x_nodes, x_mids, ok, msg = integrate_fixed(model, w, x0v, grid, ev)
         if not ok:
-            raise ValueError(f"record {rec.name!r}: the simulation at these parameters failed:"
-                             f" {msg}")
+            raise SimulationFailedError(f"record {rec.name!r}: the simulation at these "
+                                        f"parameters failed: {msg}")
         ref = Trajectory(ev.states(x_nodes, x_mids), w)
-        s = step_sensitivity(model, QL2, grid, ev, ref, x0v, np.arange(nw), np.arange(n))
+        s = step_sensitivity(model, QL2, grid, ev, ref, x0v, w_cols, x_cols)
         # reorder to [x0; w], the order of z0
         out.append(np.concatenate([s.Yz[:, :, nw:], s.Yz[:, :, :nw]], axis=2))
     sup = np.max([np.max(np.abs(Y), axis=(0, 1)) for Y in out], axis=0)
-    labels = list(model.state_names) + list(model.parameter_names)
-    kinds = ["state"] * n + ["parameter"] * nw
+    labels = [model.state_names[i] for i in x_cols] + [model.parameter_names[i] for i in w_cols]
+    kinds = ["state"] * x_cols.size + ["parameter"] * nw
     order = np.argsort(-sup, kind="stable")
     zero = sup <= 1e-12 * max(sup.max(initial=0.0), 1e-300)
     return SensitivityTable(labels, kinds, sup, out, order,
                             [labels[i] for i in np.flatnonzero(zero)])
+
+
+def _chosen_states(model: Model, spec: object) -> np.ndarray:
+    """Indices of the states ``estimate_x0`` names (its per-record lists joined)."""
+    if isinstance(spec, str):
+        if spec in ("all", "auto"):
+            return np.arange(model.n_states)
+        if spec == "none":
+            return np.zeros(0, dtype=int)
+        spec = [spec]
+    names: list[str] = []
+    for item in spec:  # type: ignore[union-attr]
+        for name in ([item] if isinstance(item, str) else item):
+            if name not in names:
+                names.append(name)
+    return np.array(sorted(model.index_of("state", names)), dtype=int)

@@ -31,8 +31,14 @@ from typing import Any
 
 import numpy as np
 
+# The package itself, not its names: ``from .. import __version__`` would run
+# while lftid/__init__ is still importing this module (through the sweeps).
+import lftid
+
+from ..estimation.result import Estimate
 from .atomic import atomic_write_bytes, atomic_write_text
 from .jsonable import to_jsonable
+from .tomltext import to_toml
 
 __all__ = [
     "ARRAYS_FILE",
@@ -102,8 +108,6 @@ class Result:
         """The :class:`~lftid.Estimate` of an estimation result, else None."""
         if self.kind != "estimate" or "estimate" not in self.data:
             return None
-        from ..estimation.result import Estimate
-
         try:
             return Estimate.from_dict(self.data["estimate"])
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
@@ -163,13 +167,11 @@ def save_result(out: str | os.PathLike, kind: str, payload: Mapping[str, Any], *
         raise ValueError(f"`kind` must be one of {KINDS}, got {kind!r}.")
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    from .. import __version__
-
     doc: dict[str, Any] = {
         "schema": RESULT_SCHEMA,
         "schema_version": RESULT_SCHEMA_VERSION,
         "kind": kind,
-        "lftid_version": __version__,
+        "lftid_version": lftid.__version__,
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "files": {},
         "records": [dict(r) for r in records or []],
@@ -181,8 +183,6 @@ def save_result(out: str | os.PathLike, kind: str, payload: Mapping[str, Any], *
         atomic_write_bytes(folder / ARRAYS_FILE, buf.getvalue())
         doc["files"]["arrays"] = ARRAYS_FILE
     if config is not None:
-        from ..config import to_toml
-
         doc["config"] = to_jsonable(config)
         atomic_write_text(folder / CONFIG_FILE, to_toml(doc["config"]))
         doc["files"]["config"] = CONFIG_FILE
@@ -323,8 +323,6 @@ def _check_payload(file: Path, kind: str, doc: Mapping[str, Any]) -> None:
     if "config" in doc and not isinstance(doc["config"], dict):
         raise ResultError(f"{file}: `config` must be a table.")
     if kind == "estimate":
-        from ..estimation.result import Estimate
-
         try:
             Estimate.from_dict(payload)
         except (AttributeError, KeyError, TypeError, ValueError, IndexError) as exc:

@@ -18,8 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.sweep.maps import ConvergenceMap, legend
 from ..io.atomic import atomic_write_text
 from ..io.results import Result, load_result
+from ..io.tomltext import to_toml
 from . import plots
 
 __all__ = ["REPORT_FILE", "render_report", "write_report"]
@@ -178,8 +180,6 @@ def _simulate_section(result: Result) -> list[str]:
 
 
 def _sweep_section(result: Result) -> list[str]:
-    from ..analysis.sweep import ConvergenceMap
-
     sw = result.data["sweep"]
     n, nc = sw["n_runs"], sw["n_converged"]
     cls = "ok" if nc == n else ("warn" if nc else "bad")
@@ -191,8 +191,7 @@ def _sweep_section(result: Result) -> list[str]:
                           left=(0, 1)))
     cmap = ConvergenceMap.from_dict(sw["map"])
     out.append("<h2>Convergence map</h2>")
-    out.append("<p class='muted'>Steps to convergence; * converged to another solution; "
-               "D diverged, M step limit, S singular, F failed, E error.</p>")
+    out.append(f"<p class='muted'>{html.escape(legend().capitalize())}.</p>")
     out.append(_img(plots.plot_convergence_map(cmap)))
     head = [cmap.row_key or ""] + [_fmt(c) for c in cmap.cols]
     rows_html = []
@@ -370,8 +369,6 @@ def _with_units(names: Sequence[str], units: Mapping[str, str]) -> list[str]:
 
 
 def _to_toml(cfg: Mapping[str, Any]) -> str:
-    from ..config import to_toml
-
     try:
         return to_toml(cfg)
     except TypeError:

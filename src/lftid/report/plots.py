@@ -16,6 +16,9 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
+from ..analysis.sweep.maps import ConvergenceMap
+from ..io.atomic import atomic_write_bytes
+
 __all__ = [
     "figure_png",
     "plot_convergence_map",
@@ -40,8 +43,6 @@ def figure_png(fig: Figure, dpi: int = _DPI) -> bytes:
 
 def save_png(fig: Figure, path: str | os.PathLike, dpi: int = _DPI) -> None:
     """Save the figure as a PNG file, atomically."""
-    from ..io.atomic import atomic_write_bytes
-
     atomic_write_bytes(path, figure_png(fig, dpi))
 
 
@@ -195,14 +196,13 @@ def plot_convergence_map(cmap: Any, *, title: str | None = None,
 
     Converged cells are coloured by the number of steps and show it (``*``:
     converged to another solution); the others are grey with a letter: D
-    diverged, M step limit, S singular, F failed, E error.
+    diverged, M step limit, L stalled, S singular, F failed, E error
+    (:class:`lftid.status.Status`).
 
     Parameters
     ----------
     cmap : ConvergenceMap or its ``to_dict()``
     """
-    from ..analysis.sweep import ConvergenceMap
-
     if isinstance(cmap, Mapping):
         cmap = ConvergenceMap.from_dict(cmap)
     nr, nc = cmap.steps.shape

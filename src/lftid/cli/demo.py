@@ -1,0 +1,76 @@
+"""``lftid demo``: the paper's study on the generic UAV, or the small cubic example."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..demo import run_cubic_demo, run_demo
+from .output import (
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    Output,
+    common_options,
+    estimate_brief,
+    guard,
+    resumable,
+)
+
+__all__ = ["demo"]
+
+
+@click.command(short_help="Run the built-in demonstration: the paper's study on the UAV.",
+               epilog="""\b
+Examples:
+  lftid demo                          the whole study (about 4 min on 2 cores), report in out/demo
+  lftid demo --resume                 continue an interrupted study, nothing run twice
+  lftid demo --quick --out out/quick  a much smaller version (under a minute)
+  lftid demo --cubic --json           the small cubic-damping example""")
+@click.option("--quick", is_flag=True,
+              help="A much smaller study (the paper's be grid only, a 3 x 3 map, one aid).")
+@click.option("--cubic", is_flag=True,
+              help="Identify the small cubic-damping oscillator instead of the UAV study.")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: no Dask.")
+@click.option("--resume", is_flag=True,
+              help="Continue an interrupted study in OUT: finished estimations are read back.")
+@common_options("out/demo")
+@guard
+def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
+         as_json: bool, quiet: bool, progress: bool | None) -> int:
+    """Reproduce the paper's numerical study (section VI) on the generic UAV.
+
+    Responses, data, Tables 2-4, convergence maps with and without the
+    globalization aids, iteration histories and whether the paper's
+    conclusions hold; prints the tables and writes OUT/report.md (with PNG
+    figures) and OUT/results.json. Exit code 1 when a procedure started at
+    the true parameters fails to reach them (the study's sanity check).
+    """
+    io = Output(as_json, quiet, progress)
+    folder = out or Path("out") / "demo"
+    # The demo prints its own tables; in --json and --quiet modes it must not.
+    if cubic:
+        with resumable("run it again (it takes seconds)"):
+            payload = run_cubic_demo(folder, quiet=quiet or as_json)
+        converged = all(bool(v.get("converged")) for v in payload.values())
+        io.say(f"\nresults: {folder / 'results.json'}")
+        io.result({"command": "demo", "study": "cubic", "out": str(folder),
+                   "converged": converged,
+                   "results": {m: estimate_brief(d) for m, d in payload.items()}})
+        return EXIT_OK if converged else EXIT_NOT_CONVERGED
+    again = " ".join(["lftid demo", *(["--quick"] if quick else []), "--resume",
+                      *([f"--out {folder}"] if out is not None else [])])
+    with resumable(f"the finished estimations are kept in {folder}; continue with `{again}`"):
+        res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers,
+                       resume=resume)
+    truth = res["table4"]["truth_start"]
+    converged = bool(truth) and all(v == "truth" for v in truth.values())
+    io.say(f"\nreport: {folder / 'report.md'}; results: {folder / 'results.json'}")
+    io.result({"command": "demo", "study": "uav", "quick": bool(res.get("quick")),
+               "out": str(folder), "report": str(folder / "report.md"),
+               "converged": converged, "truth_start": truth,
+               "table4": res["table4"]["paper_grid"], "best_aid": res["aids"]["best"],
+               "conclusions": res["verdict"]["overall"],
+               "wall_time": res["timings"]["total"]})
+    return EXIT_OK if converged else EXIT_NOT_CONVERGED

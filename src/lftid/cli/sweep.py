@@ -1,0 +1,80 @@
+"""``lftid sweep CONFIG``: one estimation per point of the ``[sweep]`` grid, on Dask."""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ..analysis.sweep import sweep as run_sweep
+from ..analysis.sweep import tasks_from_config
+from .inputs import load, out_dir, section
+from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard, resumable
+
+__all__ = ["sweep"]
+
+
+@click.command(short_help="Many estimations over a grid, on Dask.", epilog="""\b
+Examples:
+  lftid sweep examples/cubic_damper_sweep.toml --out out/sweep
+  lftid sweep examples/cubic_damper_sweep.toml --out out/sweep --resume   # after Ctrl-C
+  lftid sweep big.toml --scheduler tcp://10.0.0.5:8786                      # a Dask cluster""")
+@click.argument("config")
+@click.option("--resume", is_flag=True,
+              help="Finish an interrupted sweep in OUT: finished runs are kept, not rerun.")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Dask scheduler address (tcp://host:port), 'local' (an in-process "
+                   "cluster, the default) or 'serial' (no Dask).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Workers of the local cluster [default: [sweep] workers, else 2].")
+@click.option("--processes", is_flag=True, default=None,
+              help="Local cluster of worker processes instead of threads.")
+@common_options("out/<config>/sweep")
+@guard
+def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
+          processes: bool | None, out: Path | None, as_json: bool, quiet: bool,
+          progress: bool | None) -> int:
+    """Run one estimation per point of the [sweep] grid of CONFIG.
+
+    The grid varies configuration keys (initial guesses, methods, noise
+    seeds, ...). Each finished run is written at once to OUT/runs/; an
+    interrupted sweep continues with --resume and never repeats a finished
+    run. At the end OUT/result.json holds the table and the convergence map
+    (`lftid report OUT`). Exit code 1 when no run converged or a run raised.
+    """
+    io = Output(as_json, quiet, progress)
+    cfg = load(config)
+    sw = section(cfg, "sweep", config)
+    tasks = tasks_from_config(cfg)
+    folder = out_dir(out, cfg, "sweep")
+    again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
+    with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \
+            resumable(f"the finished runs are kept in {folder}; continue with `{again}`"):
+        def done(i: int, run: Mapping[str, Any]) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"run {i}: {run['status']}")
+        result = run_sweep(
+            tasks, scheduler=scheduler or sw.get("scheduler"),
+            workers=workers or sw.get("workers"),
+            processes=processes if processes is not None else sw.get("processes", False),
+            out=folder, resume=resume, on_result=done, meta={"config": cfg.data})
+    cmap = result.convergence_map()
+    errors = [r for r in result.runs if r["status"] == "error"]
+    io.say(f"{len(result.runs)} runs ({len(result.ran)} run now, {len(result.reused)} "
+           f"resumed), {result.n_converged} converged")
+    io.say(cmap.text())
+    for r in errors[:5]:
+        io.say(f"run {r['index']} raised: {r['error']}")
+    io.say(f"result: {folder}")
+    io.result({"command": "sweep", "out": str(folder), "n_runs": len(result.runs),
+               "n_converged": result.n_converged, "n_ran": len(result.ran),
+               "n_reused": len(result.reused), "map": cmap.to_dict(),
+               "runs": [{"index": r["index"], "label": r["label"], "status": r["status"],
+                         "n_steps": (r["estimate"] or {}).get("n_steps"),
+                         "params": (r["estimate"] or {}).get("params")}
+                        for r in result.runs]})
+    ok = result.n_converged > 0 and not errors
+    return EXIT_OK if ok else EXIT_NOT_CONVERGED
