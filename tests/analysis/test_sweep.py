@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import pickle
@@ -23,21 +24,16 @@ from lftid.analysis.sweep import (
 from lftid.cases.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
 from lftid.config import ConfigError, parse_config
 
-SWEEP_TOML = """
-[model]
-benchmark = "cubic_damper"
-[[record]]
-benchmark = "cubic_damper"
-noise = 0.002
-seed = 1
-n_samples = 81
-[estimate]
-x0 = {pos = 0.5}
-max_steps = 20
+SWEEP_GRID = """
 [sweep.grid]
 "estimate.method" = ["ql2", "kogan"]
 "estimate.guess.be" = [0.8, 4.0]
 """
+
+
+@pytest.fixture(scope="module")
+def sweep_toml(cubic_toml):
+    return cubic_toml(max_steps=20, estimate_x0=False) + SWEEP_GRID
 
 
 def comparable(obj):
@@ -52,8 +48,8 @@ def comparable(obj):
 
 
 @pytest.fixture(scope="module")
-def config_tasks():
-    return tasks_from_config(parse_config(SWEEP_TOML))
+def config_tasks(sweep_toml):
+    return tasks_from_config(parse_config(sweep_toml))
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +66,9 @@ def test_local_dask_cluster_matches_serial_in_order(config_tasks, serial):
     assert res.n_converged == serial.n_converged >= 3
 
 
-def test_serial_results_are_the_estimates(config_tasks, serial):
+def test_serial_results_are_the_estimates(config_tasks, serial, sweep_toml):
     est = serial.estimates()
-    direct = parse_config(SWEEP_TOML).with_overrides(config_tasks[3].label).build().estimate()
+    direct = parse_config(sweep_toml).with_overrides(config_tasks[3].label).build().estimate()
     assert est[3].params == direct.params and est[3].n_steps == direct.n_steps
     cmap = serial.convergence_map()
     assert cmap.row_key == "estimate.method" and cmap.rows == ["ql2", "kogan"]
@@ -181,8 +177,8 @@ def test_folder_guards(tmp_path, config_tasks):
         sweep(config_tasks[:1], scheduler="tcp://127.0.0.1:9", timeout=0.5)
 
 
-def test_bad_grid_value_names_the_run():
-    text = SWEEP_TOML.replace('"estimate.guess.be" = [0.8, 4.0]', '"estimate.guess.bee" = [1.0]')
+def test_bad_grid_value_names_the_run(sweep_toml):
+    text = sweep_toml.replace('"estimate.guess.be" = [0.8, 4.0]', '"estimate.guess.bee" = [1.0]')
     with pytest.raises(ConfigError, match=r"unknown parameter 'bee'.*sweep run") as info:
         tasks_from_config(parse_config(text))
     assert info.value.key == "estimate.guess"
@@ -270,3 +266,58 @@ def test_kept_environment_undoes_what_a_cluster_start_sets(monkeypatch):
         del os.environ["LFTID_TEST_KEPT"]
     assert "OPENBLAS_NUM_THREADS" not in os.environ
     assert os.environ["LFTID_TEST_KEPT"] == "before"
+
+
+def test_every_status_has_its_own_letter_in_maps_and_the_legend():
+    from lftid.analysis.sweep.maps import convergence_map, legend
+    from lftid.status import Status
+
+    runs = [{"index": i, "label": {"run": i}, "status": s.value,
+             "converged": s is Status.CONVERGED,
+             "estimate": {"n_steps": 5, "cost": 1.0, "params": {"k": 1.0},
+                          "free_parameters": ["k"]} if s is Status.CONVERGED else None}
+            for i, s in enumerate(Status)]
+    cmap = convergence_map(runs)
+    cells = [cmap.cell_text(0, j) for j in range(len(runs))]
+    assert cells == ["5", *(s.letter for s in list(Status)[1:])]
+    assert cells[list(Status).index(Status.STALLED)] == "L"  # no more "?" for stalled
+    assert len(set(cells)) == len(cells) and "?" not in cells
+    for s in list(Status)[1:]:
+        assert f"{s.letter} {s.value.replace('_', ' ')}" in legend()
+    assert cmap.text().splitlines()[-1] == f"({legend()})"
+
+
+def test_local_cluster_serial_threads_and_the_fallback_when_processes_cannot_start(
+        monkeypatch):
+    import os
+
+    from distributed import Client
+
+    from lftid.analysis.sweep import local_cluster
+
+    client_mod = importlib.import_module("lftid.analysis.sweep.client")
+    with local_cluster(0) as c:
+        assert c == "serial"
+    started = []
+    real = client_mod.LocalCluster
+
+    def no_processes(**kw):
+        started.append((kw, os.environ.get("PYTHONWARNINGS")))
+        if kw["processes"]:
+            raise OSError("no subprocesses in this sandbox")
+        return real(**kw)
+
+    monkeypatch.setattr(client_mod, "LocalCluster", no_processes)
+    monkeypatch.delenv("PYTHONWARNINGS", raising=False)
+    notes: list[str] = []
+    with local_cluster(2, notes) as client:
+        assert isinstance(client, Client)
+        assert client.submit(sum, [1, 2]).result() == 3
+        threads = client.nthreads()
+    assert [kw["processes"] for kw, _ in started] == [True, False]
+    assert started[0][0]["n_workers"] == 2 and started[0][0]["threads_per_worker"] == 1
+    assert all(kw["dashboard_address"] == ":0" for kw, _ in started)
+    assert all(w == "ignore::RuntimeWarning" for _, w in started)  # for the workers
+    assert "PYTHONWARNINGS" not in os.environ  # given back
+    assert list(threads.values()) == [2]
+    assert len(notes) == 1 and "threads" in notes[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import re
@@ -19,20 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 COMMANDS = ["demo", "simulate", "estimate", "sweep", "identifiability", "flutter", "report"]
 
-SMALL = """
-[model]
-benchmark = "cubic_damper"
-[[record]]
-benchmark = "cubic_damper"
-noise = 0.002
-seed = 1
-n_samples = 81
-[estimate]
-x0 = {pos = 0.5}
-estimate_x0 = "all"
-max_steps = 30
-"""
-SWEEP = SMALL + """
+SWEEP_GRID = """
 [sweep.grid]
 "estimate.method" = ["ql2", "kogan"]
 "estimate.guess.be" = [0.8, 3.0]
@@ -101,11 +89,11 @@ def test_main_returns_exit_codes(tmp_path, capsys):
     assert "lftid: error: " in err and "Traceback" not in err
 
 
-def test_console_script_in_a_subprocess(tmp_path):
+def test_console_script_in_a_subprocess(tmp_path, cubic_toml):
     exe = Path(sys.executable).parent / "lftid"
     if not exe.exists():
         pytest.skip(f"console script not installed at {exe}")
-    cfg = write(tmp_path, "c.toml", SMALL)
+    cfg = write(tmp_path, "c.toml", cubic_toml())
     proc = subprocess.run([str(exe), "estimate", str(cfg), "--out", str(tmp_path / "o"),
                            "--json", "--progress"], capture_output=True, text=True,
                           timeout=120)
@@ -149,15 +137,15 @@ def test_estimate_the_example(tmp_path):
     assert json.loads(again.stdout)["params"] == doc["params"]
 
 
-def test_estimate_that_does_not_converge_exits_1(tmp_path):
-    cfg = write(tmp_path, "c.toml", SMALL.replace("max_steps = 30", "max_steps = 1"))
+def test_estimate_that_does_not_converge_exits_1(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "c.toml", cubic_toml().replace("max_steps = 30", "max_steps = 1"))
     res = run("estimate", cfg, "--out", tmp_path / "o", "--json")
     assert res.exit_code == 1
     assert json.loads(res.stdout)["status"] == "max_steps"
 
 
-def test_simulate_then_estimate_from_its_csv(tmp_path):
-    cfg = write(tmp_path, "sim.toml", SMALL + """
+def test_simulate_then_estimate_from_its_csv(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "sim.toml", cubic_toml() + """
 [simulate]
 params = {k = 4.0, be = 0.5}
 x0 = {pos = 0.5}
@@ -184,8 +172,8 @@ estimate_x0 = "all"
     assert json.loads(res.stdout)["params"]["k"] == pytest.approx(4.0, rel=1e-2)
 
 
-def test_sweep_resume_and_report(tmp_path):
-    cfg = write(tmp_path, "sweep.toml", SWEEP)
+def test_sweep_resume_and_report(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "sweep.toml", cubic_toml() + SWEEP_GRID)
     out = tmp_path / "sw"
     res = run("sweep", cfg, "--out", out, "--json", "--workers", "2")
     assert res.exit_code == 0, res.stderr
@@ -206,8 +194,8 @@ def test_sweep_resume_and_report(tmp_path):
     assert "Convergence map" in (out / "report.html").read_text()
 
 
-def test_report_of_an_estimate(tmp_path):
-    cfg = write(tmp_path, "c.toml", SMALL)
+def test_report_of_an_estimate(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "c.toml", cubic_toml())
     run("estimate", cfg, "--out", tmp_path / "e", "-q")
     res = run("report", tmp_path / "e", "--out", tmp_path / "pages")
     assert res.exit_code == 0 and "report:" in res.stdout
@@ -215,8 +203,8 @@ def test_report_of_an_estimate(tmp_path):
     assert "data:image/png;base64," in page and "converged" in page
 
 
-def test_progress_bar_goes_to_stderr_quiet_prints_nothing(tmp_path):
-    cfg = write(tmp_path, "c.toml", SMALL)
+def test_progress_bar_goes_to_stderr_quiet_prints_nothing(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "c.toml", cubic_toml())
     res = run("estimate", cfg, "--out", tmp_path / "e", "--progress", "--quiet")
     assert res.exit_code == 0 and res.stdout == ""
     assert "lftid estimate" in res.stderr and "step" in res.stderr
@@ -234,18 +222,16 @@ def test_progress_bar_goes_to_stderr_quiet_prints_nothing(tmp_path):
      ["estimate"], "estimate.metod: unknown key (did you mean 'method'?)"),
     ("rec.toml", "[model]\nbenchmark = 'cubic_damper'\n[[record]]\nfile = 'd.csv'\n",
      ["estimate"], "duplicated"),
-    ("nosweep.toml", SMALL, ["sweep"], "no [sweep] table"),
+    ("nosweep.toml", "CUBIC", ["sweep"], "no [sweep] table"),
     ("sim.toml", "[model]\nbenchmark = 'cubic_damper'\n[simulate]\nmethod = 'euler'\n",
      ["simulate"], "simulate.method: must be one of"),
-    ("nof.toml", SMALL, ["flutter"], "no [flutter] table"),
+    ("nof.toml", "CUBIC", ["flutter"], "no [flutter] table"),
 ])
-def test_bad_input_exits_2_with_one_line(tmp_path, name, text, args, message):
+def test_bad_input_exits_2_with_one_line(tmp_path, name, text, args, message, cubic_toml):
     (tmp_path / "d.csv").write_text("t,F,pos,vel\n0,0,0,0\n0,1,1,1\n")
     path = tmp_path / name
     if text is not None:
-        path.write_text(text)
-    if args == ["flutter"]:
-        pytest.importorskip("lftid.ase", reason="lftid.ase does not import yet")
+        path.write_text(cubic_toml() if text == "CUBIC" else text)
     res = run(*args, path, "--out", tmp_path / "o", "--json")
     assert res.exit_code == 2
     assert res.stdout == ""
@@ -258,9 +244,10 @@ def test_report_of_a_folder_that_is_not_a_result(tmp_path):
     assert res.exit_code == 2 and "not a result folder" in res.stderr
 
 
-def test_unwritable_output_folder_exits_2(tmp_path):
+def test_unwritable_output_folder_exits_2(tmp_path, cubic_toml):
     (tmp_path / "file").write_text("")
-    res = run("estimate", write(tmp_path, "c.toml", SMALL), "--out", tmp_path / "file" / "x")
+    cfg = write(tmp_path, "c.toml", cubic_toml())
+    res = run("estimate", cfg, "--out", tmp_path / "file" / "x")
     assert res.exit_code == 2 and res.stderr.startswith("lftid: error: ")
     assert "Not a directory" in res.stderr
 
@@ -283,43 +270,15 @@ def test_hfb320_estimate(tmp_path):
     assert doc["params"]["Cmq"] == pytest.approx(-27.0, rel=0.05)
 
 
-def sensitivity_available() -> bool:
-    import importlib
-
-    import lftid
-
-    if callable(getattr(lftid, "sensitivity", None)):
-        return True
-    try:
-        importlib.import_module("lftid.analysis.sensitivity")
-    except ModuleNotFoundError:
-        return False
-    return True
-
-
-def test_identifiability(tmp_path):
-    if not sensitivity_available():
-        pytest.skip("lftid.sensitivity does not exist yet (a colleague is writing it); "
-                    "`lftid identifiability` says so with exit code 2")
-    cfg = write(tmp_path, "c.toml", SMALL)
+def test_identifiability(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "c.toml", cubic_toml())
     res = run("identifiability", cfg, "--out", tmp_path / "i", "--json")
     assert res.exit_code == 0, res.stderr
     assert json.loads(res.stdout)["command"] == "identifiability"
     assert run("report", tmp_path / "i").exit_code == 0
 
 
-def test_identifiability_unavailable_is_a_clear_error(tmp_path):
-    if sensitivity_available():
-        pytest.skip("lftid.sensitivity exists")
-    res = run("identifiability", write(tmp_path, "c.toml", SMALL), "--out", tmp_path / "i")
-    assert res.exit_code == 2 and res.stderr.startswith("lftid: error: ")
-    assert "not available" in res.stderr
-
-
 def test_flutter_of_a_typical_section(tmp_path):
-    ase = pytest.importorskip("lftid.ase", reason="lftid.ase (flutter) does not import yet")
-    if not hasattr(ase, "pk_flutter") or not hasattr(ase, "TypicalSection"):
-        pytest.skip("lftid.ase.pk_flutter / TypicalSection do not exist yet")
     cfg = write(tmp_path, "f.toml", FLUTTER)
     res = run("flutter", cfg, "--out", tmp_path / "f", "--json")
     assert res.exit_code == 0, res.stderr
@@ -376,3 +335,97 @@ def test_documented_session(tmp_path, monkeypatch, document):
         assert res.exit_code == extra, f"{what}: {res.stderr}"
         if "--json" in args:
             json.loads(res.stdout, parse_constant=lambda c: pytest.fail(f"{c} in --json"))
+
+
+# -- internal errors: exit 3, a short message; Ctrl-C: exit 130 and how to resume ----------------
+
+
+def test_a_bug_in_a_library_function_exits_3_not_2(tmp_path, monkeypatch, cubic_toml):
+    def broken(*args, **kwargs):
+        raise RuntimeError("an internal mistake\nwith a second line")
+
+    monkeypatch.setattr("lftid.cli.estimate.save_estimate", broken)
+    cfg = write(tmp_path, "c.toml", cubic_toml())
+    res = run("estimate", cfg, "--out", tmp_path / "o")
+    assert res.exit_code == 3 and res.stdout == ""
+    assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
+    assert res.stderr.startswith("lftid: internal error: RuntimeError: an internal mistake")
+    assert "--traceback" in res.stderr
+    res = run("--traceback", "estimate", cfg, "--out", tmp_path / "o")
+    assert res.exit_code == 3 and "Traceback (most recent call last)" in res.stderr
+    assert main(["estimate", str(cfg), "--out", str(tmp_path / "o")]) == 3
+
+
+def test_a_type_error_inside_an_analysis_exits_3(tmp_path, monkeypatch, cubic_toml):
+    # Before, every TypeError of the identifiability call was reported as bad input (2).
+    def broken(*args, **kwargs):
+        raise TypeError("unsupported operand type(s)")
+
+    monkeypatch.setattr("lftid.cli.identifiability.sensitivity", broken)
+    res = run("identifiability", write(tmp_path, "c.toml", cubic_toml()), "--out",
+              tmp_path / "i")
+    assert res.exit_code == 3 and "internal error: TypeError" in res.stderr
+
+
+def test_a_bad_toml_key_exits_2_naming_it(tmp_path, cubic_toml):
+    cfg = write(tmp_path, "c.toml", cubic_toml().replace("max_steps", "max_stepz"))
+    res = run("estimate", cfg, "--out", tmp_path / "o")
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert res.stderr.startswith("lftid: error: estimate.max_stepz")
+
+
+def test_an_unknown_analysis_option_exits_2_naming_its_key(tmp_path, cubic_toml):
+    res = run("flutter", write(tmp_path, "f.toml", FLUTTER + "[flutter.options]\ntoll = 1e-6\n"),
+              "--out", tmp_path / "f")
+    assert res.exit_code == 2 and "flutter.options.toll: not an option" in res.stderr
+    text = cubic_toml() + "[identifiability.options]\nrefine = 2\nfree = 3\nstep = 1\n"
+    res = run("identifiability", write(tmp_path, "c.toml", text), "--out", tmp_path / "i")
+    assert res.exit_code == 2 and "identifiability.options.step" in res.stderr
+
+
+def test_identifiability_tabulates_only_the_free_parameters_and_states(tmp_path, cubic_toml):
+    from lftid import sensitivity
+    from lftid.config import parse_config
+
+    text = cubic_toml() + '[identifiability]\nfree = ["k"]\nestimate_x0 = []\n'
+    res = run("identifiability", write(tmp_path, "c.toml", text), "--out", tmp_path / "i",
+              "--json")
+    assert res.exit_code == 0, res.stderr
+    table = json.loads(res.stdout)["result"]
+    assert table["labels"] == ["k"] and table["kinds"] == ["parameter"]
+    # the same column as in the table of every component
+    exp = parse_config(cubic_toml()).build()
+    opts = exp.estimate_options
+    full = sensitivity(exp.model, list(exp.records), opts["guess"], opts["x0"],
+                       refine=opts["refine"])
+    assert table["sup_norms"][0] == pytest.approx(
+        full.sup_norms[full.labels.index("k")], rel=1e-12)
+    assert len(full.labels) == 4
+
+
+@pytest.mark.parametrize("scheduler", ["serial", "local"])
+def test_ctrl_c_during_a_sweep_exits_130_saying_how_to_resume(tmp_path, monkeypatch,
+                                                               cubic_toml, scheduler):
+    # By module name: the attribute `lftid.analysis.sweep` is the function sweep().
+    runner = importlib.import_module("lftid.analysis.sweep.runner")
+    written = []
+    real = runner.write_run
+
+    def interrupted_after_one(folder, i, run):
+        if written:
+            raise KeyboardInterrupt
+        written.append(i)
+        real(folder, i, run)
+
+    monkeypatch.setattr(runner, "write_run", interrupted_after_one)
+    cfg = write(tmp_path, "sweep.toml", cubic_toml() + SWEEP_GRID)
+    out = tmp_path / "sw"
+    res = run("sweep", cfg, "--out", out, "--scheduler", scheduler, "--workers", "1")
+    assert res.exit_code == 130 and res.stderr.count("\n") == 1, res.stderr
+    assert res.stderr.startswith("lftid: interrupted; the finished runs are kept in ")
+    again = re.search(r"`(lftid sweep .*)`", res.stderr)[1]
+    assert again.endswith("--resume")
+    monkeypatch.setattr(runner, "write_run", real)
+    res = CliRunner().invoke(cli, [*shlex.split(again)[1:], "--json"], catch_exceptions=False)
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout)["n_reused"] == 1

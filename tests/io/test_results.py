@@ -21,24 +21,10 @@ from lftid.io.results import (
     save_simulation,
 )
 
-CONFIG = """
-[model]
-benchmark = "cubic_damper"
-[[record]]
-benchmark = "cubic_damper"
-noise = 0.002
-seed = 1
-n_samples = 101
-[estimate]
-x0 = {pos = 0.5}
-estimate_x0 = "all"
-max_steps = 30
-"""
-
 
 @pytest.fixture(scope="module")
-def experiment():
-    return parse_config(CONFIG).build()
+def experiment(cubic_toml):
+    return parse_config(cubic_toml(n_samples=101)).build()
 
 
 @pytest.fixture(scope="module")

@@ -27,26 +27,20 @@ from lftid.report import (
 )
 
 PNG = b"\x89PNG\r\n\x1a\n"
-CONFIG = """
+HEADER = """
 name = "report test"
 description = "A <small> & quick case."
-[model]
-benchmark = "cubic_damper"
-[[record]]
-benchmark = "cubic_damper"
-noise = 0.002
-seed = 1
-n_samples = 61
-[estimate]
-x0 = {pos = 0.5}
-estimate_x0 = "all"
-max_steps = 20
 """
 
 
 @pytest.fixture(scope="module")
-def experiment():
-    return parse_config(CONFIG).build()
+def config_text(cubic_toml):
+    return cubic_toml(n_samples=61, max_steps=20, header=HEADER)
+
+
+@pytest.fixture(scope="module")
+def experiment(config_text):
+    return parse_config(config_text).build()
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +108,8 @@ def test_report_elsewhere_and_of_a_simulation(tmp_path, experiment):
     assert "Simulated outputs" in text
 
 
-def test_sweep_report_has_the_convergence_map(tmp_path):
-    text = CONFIG + '[sweep.grid]\n"estimate.method" = ["ql2", "kogan"]\n' \
+def test_sweep_report_has_the_convergence_map(tmp_path, config_text):
+    text = config_text + '[sweep.grid]\n"estimate.method" = ["ql2", "kogan"]\n' \
                     '"estimate.guess.be" = [0.8, 2.0]\n'
     cfg = parse_config(text)
     sweep(tasks_from_config(cfg), scheduler="serial", out=tmp_path, meta={"config": cfg.data})
