@@ -11,6 +11,7 @@ import click
 
 from ..analysis.sweep import sweep as run_sweep
 from ..analysis.sweep import tasks_from_config
+from ..status import Status
 from .inputs import load, out_dir, section
 from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard, resumable
 
@@ -62,7 +63,7 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
             processes=processes if processes is not None else sw.get("processes", False),
             out=folder, resume=resume, on_result=done, meta={"config": cfg.data})
     cmap = result.convergence_map()
-    errors = [r for r in result.runs if r["status"] == "error"]
+    errors = [r for r in result.runs if r["status"] == Status.ERROR]
     io.say(f"{len(result.runs)} runs ({len(result.ran)} run now, {len(result.reused)} "
            f"resumed), {result.n_converged} converged")
     io.say(cmap.text())
