@@ -10,7 +10,7 @@ import lftid.studies.uav as package
 from lftid.studies.uav import study
 
 OLD_PRIVATE = ("_adaptive_check", "_build", "_data", "_slug", "_Study", "_Outcome", "_Protocol",
-               "_cluster", "_sweeps", "_table2", "_table3", "_table4", "_verdict", "_write")
+               "_sweeps", "_table2", "_table3", "_table4", "_verdict", "_write")
 
 
 def test_the_old_module_gives_the_packages_names_and_its_stages():

@@ -58,7 +58,7 @@ protocols), :mod:`.outcomes` (a run's outcome, the other solutions),
 :mod:`.data`, :mod:`.tables` (the model and Tables 1-3), :mod:`.sweeps`,
 :mod:`.table4`, :mod:`.aids` (the aids and the maps), :mod:`.histories`,
 :mod:`.verdict`; :mod:`.figures` (matplotlib only), :mod:`.report`
-(Markdown and JSON), :mod:`.cluster` (the local Dask cluster) and
+(Markdown and JSON) and
 :mod:`.run` (:func:`run_study`, the sequence of stages).
 :mod:`lftid.studies.uav.study` re-exports them as they were before the split.
 """

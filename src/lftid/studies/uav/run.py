@@ -10,7 +10,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .cluster import _cluster
+from lftid.analysis.sweep import local_cluster
+
 from .data import _data
 from .histories import _histories
 from .report import _clean, _write
@@ -78,7 +79,7 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     correct = stage("table3", lambda: _table3(st, sets))
     paper = _Protocol("", "IC set 3 from x0 = 0", tuple(sets["3"]), None, correct,
                       "IC set 3 from x0 = 0: the paper's protocol", s.aids)
-    with _cluster(workers, st.notes) as scheduler:
+    with local_cluster(workers, st.notes) as scheduler:
         outcomes = stage("table4_and_maps", lambda: _sweeps(st, scheduler, paper))
         if s.known_x0:
             stage("aids_known_x0", lambda: _sweeps(st, scheduler, _known_x0_protocol(st)))

@@ -12,7 +12,6 @@ from __future__ import annotations
 from .aids import _aid_table as _aid_table
 from .aids import _maps as _maps
 from .aids import _target as _target
-from .cluster import _cluster as _cluster
 from .data import _data as _data
 from .data import _hinge_rotation as _hinge_rotation
 from .data import _step_record as _step_record
