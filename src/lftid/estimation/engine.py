@@ -8,6 +8,12 @@ least-squares problem of eq. (30) (:mod:`.lstsq`). The new iterate is the
 linear solution itself (eq. 29), not a re-simulation. The loop never names
 a method.
 
+The loop is a fold over an immutable :class:`IterationState`: each
+iteration returns a new state (the iterate, the counters, the history); the
+:class:`Problem` is frozen too and replaced where an iteration renews it
+(the weighting, the continuity penalty). The aids of :mod:`.aids` judge each
+candidate behind one protocol; with none, every candidate is taken whole.
+
 With maximum-likelihood weighting the weighting ``Q = R^-1`` is renewed at
 the start of every iteration from the residuals of the current iterate,
 with ``R`` diagonal, as the output-error method does for outputs of unlike
@@ -18,7 +24,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,105 +33,95 @@ from ..models.base import Model
 from ..models.lft import IllPosedLoopError
 from ..record import Record
 from ..simulate import integrate_fixed
+from ..status import Status
+from .aids import REJECTED, Aid, Bounds, Trial, Verdict
 from .covariance import Uncertainty, cramer_rao, noise_covariance
-from .globalization import Backtracking, LevenbergMarquardt
 from .linearize import Trajectory, _Evaluator
 from .lstsq import SingularInformationError, StepSolution, solve_step
-from .options import DEFAULTS
+from .options import Analysis, Stopping
 from .procedures import QL2, Procedure
 from .result import Estimate, StepRecord, x0_label
 from .selection import choose_initial_states
 from .sensitivity import StepSensitivity, step_sensitivity
 from .starting import StartFailed, starting_trajectories
 
-__all__ = ["Problem", "RecordProblem", "Stopping", "run"]
+__all__ = ["Analysis", "IterationState", "Problem", "RecordProblem", "Stopping", "run"]
 
 
 @dataclass(frozen=True)
-class Stopping:
-    """Stopping and divergence rules.
-
-    Attributes
-    ----------
-    rule : {"parameters", "cost"}
-        ``"parameters"`` (the paper's): max relative change of the estimated
-        parameters over an iteration ``<= tol``. ``"cost"``: relative change
-        of the linear solution's ``J/N`` over an iteration ``<= cost_tol``.
-    tol, cost_tol : float
-    max_steps : int
-        Most linear least-squares solves.
-    blowup : float
-        Diverged when ``J/N`` of a step exceeds ``blowup`` times the initial one.
-    bounds : dict of str to (float, float)
-        Diverged when an estimated parameter leaves its bounds.
-    """
-
-    rule: str = DEFAULTS.stop
-    tol: float = DEFAULTS.tol
-    cost_tol: float = DEFAULTS.cost_tol
-    max_steps: int = DEFAULTS.max_steps
-    blowup: float = DEFAULTS.blowup
-    bounds: dict[str, tuple[float, float]] | None = None
-
-
-@dataclass(frozen=True)
-class Analysis:
-    """What to compute besides the estimate.
-
-    Attributes
-    ----------
-    ml : bool
-        Maximum-likelihood weighting, ``Q = R^-1`` renewed every iteration.
-    coloured : bool
-        Correct the Cramer-Rao bounds for coloured residuals.
-    rcond_warning : float
-        Warn when the Rcond of the scaled V falls below this.
-    auto_x0 : float or None
-        ``estimate_x0="auto"``: least Rcond of the scaled V allowed.
-    """
-
-    ml: bool = False
-    coloured: bool = False
-    rcond_warning: float = 1e-12
-    auto_x0: float | None = None
-
-
-@dataclass
 class RecordProblem:
-    """One record's part of the problem and its current iterate."""
+    """One record's part of the problem.
+
+    Attributes
+    ----------
+    record : Record
+    grid, ev : Grid, EvaluationPoints
+        The integration grid and the points the trajectory is kept at (E of them).
+    sqrt_weight : ndarray, shape (N, r, r)
+        ``L_i`` with ``Q_i = L_i' L_i``, zero rows where missing.
+    x_free : ndarray of int
+        The estimated initial states.
+    y : ndarray, shape (N, r)
+        Measurements, 0 where missing.
+    mask : ndarray of bool, shape (N, r)
+        True where measured.
+    """
 
     record: Record
     grid: Grid
     ev: EvaluationPoints
-    sqrt_weight: np.ndarray  # (N, r, r): L_i with Q_i = L_i' L_i, zero rows where missing
-    x_free: np.ndarray  # indices of the estimated initial states
-    x0: np.ndarray  # (n,) current initial state
-    x: np.ndarray  # (E, n) current trajectory at the evaluation points
-    y: np.ndarray  # (N, r) measurements, 0 where missing
-    mask: np.ndarray  # (N, r) True where measured
+    sqrt_weight: np.ndarray
+    x_free: np.ndarray
+    y: np.ndarray
+    mask: np.ndarray
 
 
-@dataclass
+@dataclass(frozen=True)
 class Problem:
+    """What is estimated, from what, and how: fixed for an iteration.
+
+    Attributes
+    ----------
+    model, procedure : Model, Procedure
+    records : tuple of RecordProblem
+    w : ndarray, shape (nw,)
+        The guesses of all parameters.
+    x0 : tuple of ndarray, each (n,)
+        Each record's initial-state guess.
+    w_free : ndarray of int
+        The estimated parameters.
+    stopping, analysis : Stopping, Analysis
+    aids : tuple of Aid
+        The step aids (:func:`.aids.step_aids`); empty: every step whole.
+    callback : callable, optional
+        Called with each :class:`StepRecord`.
+    continuity : tuple of (int, int, ndarray (n,))
+        Multiple shooting: (segment, next segment, row weights).
+    penalty, penalty_growth : float
+        Weight of the continuity rows and its growth per iteration.
+    """
+
     model: Model
     procedure: Procedure
-    records: list[RecordProblem]
+    records: tuple[RecordProblem, ...]
     w: np.ndarray
+    x0: tuple[np.ndarray, ...]
     w_free: np.ndarray
     stopping: Stopping
     analysis: Analysis
+    aids: tuple[Aid, ...] = ()
     callback: Callable[[StepRecord], None] | None = None
-    damping: Backtracking | None = None
-    regularization: LevenbergMarquardt | None = None
-    #: continuity of multiple shooting: (segment, next segment, row weights (n,))
-    continuity: list[tuple[int, int, np.ndarray]] = field(default_factory=list)
+    continuity: tuple[tuple[int, int, np.ndarray], ...] = ()
     penalty: float = 1.0
     penalty_growth: float = 1.0
-    n_simulations: int = 0
 
     @property
     def n_samples(self) -> int:
         return sum(rp.record.n_samples for rp in self.records)
+
+    @property
+    def bounds(self) -> Bounds:
+        return Bounds(tuple(self.model.parameter_names), self.stopping.bounds)
 
     def column_offsets(self) -> np.ndarray:
         """Where each record's initial-state columns start among the unknowns.
@@ -152,8 +148,56 @@ class Problem:
         return names
 
 
+@dataclass(frozen=True)
+class IterationState:
+    """Where the iteration stands: replaced, never changed, by every iteration.
+
+    Attributes
+    ----------
+    problem : Problem
+        As renewed by the iteration (weights, penalty, chosen states).
+    w, x0, x :
+        The iterate: parameters, each record's initial state and trajectory.
+    lam : float
+        The Levenberg-Marquardt ``lambda`` of the next solve.
+    merit : float
+        Re-simulated cost at the iterate (``inf`` without step aids).
+    cost_prev : float
+        ``J/N`` of the linear solution of the last iteration (the cost rule).
+    n_steps, n_iterations, n_damped, n_rejected, n_simulations : int
+    warned : bool
+        Whether the low-Rcond warning was given.
+    history, warnings : tuple
+    status : Status or None
+        Set when the iteration ends, with its ``message``.
+    cost_initial, blowup_ref, t_start : float
+        ``J/N`` at the start, the reference of the blow-up test, the start time.
+    """
+
+    problem: Problem
+    w: np.ndarray
+    x0: tuple[np.ndarray, ...]
+    x: tuple[np.ndarray, ...]
+    lam: float = 0.0
+    merit: float = np.inf
+    cost_prev: float = np.inf
+    n_steps: int = 0
+    n_iterations: int = 0
+    n_damped: int = 0
+    n_rejected: int = 0
+    n_simulations: int = 0
+    warned: bool = False
+    history: tuple[StepRecord, ...] = ()
+    warnings: tuple[str, ...] = ()
+    status: Status | None = None
+    message: str = ""
+    cost_initial: float = np.nan
+    blowup_ref: float = np.inf
+    t_start: float = field(default_factory=time.perf_counter)
+
+
 class _Stop(Exception):
-    def __init__(self, status: str, message: str):
+    def __init__(self, status: Status, message: str):
         super().__init__(message)
         self.status, self.message = status, message
 
@@ -170,13 +214,13 @@ def _weighted_cost(rp: RecordProblem, y_model: np.ndarray) -> float:
     return float(np.sum(e * e))
 
 
-def _set_ml_weights(problem: Problem, residuals: Sequence[np.ndarray]) -> np.ndarray:
-    """``Q = R^-1`` with diagonal ``R`` from the residuals; returns ``R``."""
+def _ml_weighted(problem: Problem, residuals: Sequence[np.ndarray]) -> Problem:
+    """The problem with ``Q = R^-1``, ``R`` diagonal from the residuals."""
     R = noise_covariance(residuals, [rp.mask for rp in problem.records])
     L = np.diag(1.0 / np.sqrt(np.diag(R)))
-    for rp in problem.records:
-        rp.sqrt_weight = L[None, :, :] * rp.mask[:, None, :]
-    return R
+    return replace(problem, records=tuple(replace(rp, sqrt_weight=L[None, :, :]
+                                                  * rp.mask[:, None, :])
+                                          for rp in problem.records))
 
 
 def _det_r(residuals: Sequence[np.ndarray], problem: Problem) -> float:
@@ -186,14 +230,16 @@ def _det_r(residuals: Sequence[np.ndarray], problem: Problem) -> float:
 
 def simulate_cost(problem: Problem, w: np.ndarray, x0s: Sequence[np.ndarray]
                   ) -> tuple[float, list[np.ndarray], list[np.ndarray]]:
-    """J/N of the nonlinear model on the estimator's grid; outputs and trajectories."""
+    """J/N of the nonlinear model on the estimator's grid; outputs and trajectories.
+
+    One simulation of every record (the callers count it).
+    """
     model = problem.model
     total, fitted, trajs, ends = 0.0, [], [], []
-    problem.n_simulations += 1
     for rp, x0 in zip(problem.records, x0s, strict=True):
         x_nodes, x_mids, ok, msg = integrate_fixed(model, w, x0, rp.grid, rp.ev)
         if not ok:
-            raise _Stop("failed", f"record {rp.record.name!r}: {msg}")
+            raise _Stop(Status.FAILED, f"record {rp.record.name!r}: {msg}")
         s = rp.grid.sample_nodes
         y = model.output(rp.record.t, x_nodes[s], w, rp.ev.u[s])
         total += _weighted_cost(rp, y)
@@ -206,19 +252,39 @@ def simulate_cost(problem: Problem, w: np.ndarray, x0s: Sequence[np.ndarray]
     return total / problem.n_samples, fitted, trajs
 
 
-def _sensitivities(problem: Problem, refs: list[Trajectory], increments: list[Trajectory] | None,
+class _Merit:
+    """The merit of a point for the step aids: its re-simulated cost, counted.
+
+    ``inf`` (and no trajectories) where the simulation fails.
+    """
+
+    def __init__(self, problem: Problem):
+        self.problem, self.calls = problem, 0
+
+    def __call__(self, w: np.ndarray, x0s: Sequence[np.ndarray]):
+        self.calls += 1
+        try:
+            cost, _, trajs = simulate_cost(self.problem, w, x0s)
+        except (_Stop, IllPosedLoopError):
+            return np.inf, None
+        return (cost if np.isfinite(cost) else np.inf), trajs
+
+
+def _sensitivities(problem: Problem, refs: list[Trajectory], x0s: Sequence[np.ndarray],
+                   increments: list[Trajectory] | None,
                    evaluators: list[_Evaluator] | None = None) -> list[StepSensitivity]:
     model = problem.model
     out = []
     for r, rp in enumerate(problem.records):
-        out.append(step_sensitivity(model, problem.procedure, rp.grid, rp.ev, refs[r], rp.x0,
+        out.append(step_sensitivity(model, problem.procedure, rp.grid, rp.ev, refs[r], x0s[r],
                                     problem.w_free, rp.x_free,
                                     None if increments is None else increments[r],
                                     None if evaluators is None else evaluators[r]))
     return out
 
 
-def _assemble(problem: Problem, sens: list[StepSensitivity]) -> tuple[np.ndarray, np.ndarray]:
+def _assemble(problem: Problem, sens: list[StepSensitivity], x0s: Sequence[np.ndarray]
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Stack the weighted rows of all records; parameters are shared columns.
 
     With multiple shooting, each continuity condition ``x_s(t_end) = x0_{s+1}``
@@ -242,7 +308,7 @@ def _assemble(problem: Problem, sens: list[StepSensitivity]) -> tuple[np.ndarray
         nxt = problem.records[b]
         rows[nxt.x_free, offsets[b] + np.arange(nxt.x_free.size)] -= 1.0
         blocks_A.append(wgt * rows)
-        blocks_b.append(-(problem.penalty * scale) * (end[:, 0] - nxt.x0))
+        blocks_b.append(-(problem.penalty * scale) * (end[:, 0] - x0s[b]))
     A, b = np.concatenate(blocks_A), np.concatenate(blocks_b)
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
         raise FloatingPointError("the linearised model produced non-finite sensitivities or "
@@ -258,25 +324,26 @@ def _record_deltas(problem: Problem, delta: np.ndarray) -> list[np.ndarray]:
             for r in range(len(problem.records))]
 
 
-def _choose_x0(problem: Problem, rcond_min: float) -> str:
+def _choose_x0(problem: Problem, w: np.ndarray, x0s: Sequence[np.ndarray],
+               xs: Sequence[np.ndarray], rcond_min: float) -> tuple[Problem, str]:
     """``estimate_x0="auto"``: pick each record's initial states at the guesses."""
     n = problem.model.n_states
-    refs = [Trajectory(rp.x, problem.w) for rp in problem.records]
-    notes = []
-    for r, (rp, ref) in enumerate(zip(problem.records, refs, strict=True)):
-        s = step_sensitivity(problem.model, QL2, rp.grid, rp.ev, ref, rp.x0, problem.w_free,
-                             np.arange(n))
+    notes, records = [], []
+    for r, rp in enumerate(problem.records):
+        s = step_sensitivity(problem.model, QL2, rp.grid, rp.ev, Trajectory(xs[r], w), x0s[r],
+                             problem.w_free, np.arange(n))
         LY = np.einsum("nij,njc->nic", rp.sqrt_weight, s.Yz).reshape(-1, s.Yz.shape[2])
         cw = problem.w_free.size
         chosen, rconds = choose_initial_states(LY[:, :cw], LY[:, cw:], rcond_min)
-        rp.x_free = np.sort(chosen)
+        records.append(replace(rp, x_free=np.sort(chosen)))
         names = [problem.model.state_names[i] for i in chosen]
         notes.append(f"record {rp.record.name or r}: {names} (scaled Rcond "
                      f"{rconds[-1] if rconds else float('nan'):.3g})")
-    return "estimate_x0='auto' chose " + "; ".join(notes)
+    return replace(problem, records=tuple(records)), \
+        "estimate_x0='auto' chose " + "; ".join(notes)
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Candidate:
     """The outcome of one iteration of the procedure (all its steps)."""
 
@@ -287,270 +354,89 @@ class _Candidate:
     cost_lin: float
 
 
-def _iterate(problem: Problem, w: np.ndarray, lam: float, history: list[StepRecord],
-             counters: dict, warnings: list[str], t_start: float) -> _Candidate:
-    """Run the steps of one iteration from the current iterate; record each step."""
-    model = problem.model
-    proc = problem.procedure
-    an = problem.analysis
+def _step_record(state: IterationState, stage: int, w_new: np.ndarray, new_x0: list,
+                 sol: StepSolution, lin_res: list) -> StepRecord:
+    problem = state.problem
+    return StepRecord(state.n_steps, state.n_iterations, stage,
+                      dict(zip(problem.model.parameter_names, map(float, w_new), strict=True)),
+                      [v.tolist() for v in new_x0], sol.cost / problem.n_samples, sol.rcond,
+                      sol.rcond_scaled, time.perf_counter() - state.t_start,
+                      _det_r(lin_res, problem))
+
+
+def _rcond_checked(state: IterationState, sol: StepSolution) -> IterationState:
+    """The state with the low-Rcond warning given, once, where it applies."""
+    limit = state.problem.analysis.rcond_warning
+    if sol.rcond_scaled >= limit or state.warned:
+        return state
+    return replace(state, warned=True, warnings=(*state.warnings, (
+        f"Rcond of V fell to {sol.rcond:.3g} (scaled {sol.rcond_scaled:.3g}, "
+        f"below {limit:g}) at step {state.n_steps}: some estimated "
+        "components are barely identifiable; see lftid.sensitivity")))
+
+
+def _iterate(state: IterationState) -> tuple[IterationState, _Candidate | None,
+                                             Exception | None]:
+    """Run the steps of one iteration from the current iterate; record each step.
+
+    Returns the state with the steps counted and recorded, and the candidate,
+    or the error that ended a step (the steps before it stay recorded).
+    """
+    problem, w = state.problem, state.w
     cw = problem.w_free.size
-    refs = [Trajectory(rp.x, w) for rp in problem.records]
-    evaluators = [_Evaluator(model, rp.ev.t, rp.ev.u, ref)
-                  for rp, ref in zip(problem.records, refs, strict=True)]
-    x0_ref = [rp.x0.copy() for rp in problem.records]
+    refs = [Trajectory(x, w) for x in state.x]
     increments = None
     stage_ws: list[np.ndarray] = []
-    for stage in range(1, proc.steps_per_iteration + 1):
-        sens = _sensitivities(problem, refs, increments, evaluators)
-        sol: StepSolution = solve_step(*_assemble(problem, sens), problem.labels(),
-                                       levenberg_marquardt=lam)
-        counters["steps"] += 1
-        w_new = w.copy()
-        w_new[problem.w_free] += sol.delta[:cw]
-        stage_ws.append(w_new)
-        new_x, new_x0, lin_res = [], [], []
-        for r, (rp, d_r) in enumerate(zip(problem.records, _record_deltas(problem, sol.delta),
-                                          strict=True)):
-            x0n = x0_ref[r].copy()
-            x0n[rp.x_free] += d_r[cw:]
-            new_x0.append(x0n)
-            new_x.append(sens[r].propagation.states(rp.ev, d_r))
-            lin_res.append(rp.y - sens[r].y_part - sens[r].Yz @ d_r)
-        cost_lin = sol.cost / problem.n_samples
-        rec = StepRecord(counters["steps"], counters["iterations"], stage,
-                         dict(zip(model.parameter_names, map(float, w_new), strict=True)),
-                         [v.tolist() for v in new_x0], cost_lin, sol.rcond, sol.rcond_scaled,
-                         time.perf_counter() - t_start, _det_r(lin_res, problem))
-        history.append(rec)
-        if sol.rcond_scaled < an.rcond_warning and not counters["warned"]:
-            counters["warned"] = True
-            warnings.append(
-                f"Rcond of V fell to {sol.rcond:.3g} (scaled {sol.rcond_scaled:.3g}, "
-                f"below {an.rcond_warning:g}) at step {counters['steps']}: some estimated "
-                "components are barely identifiable; see lftid.sensitivity")
-        if problem.callback is not None:
-            problem.callback(rec)
-        if stage < proc.steps_per_iteration:
-            # Later steps keep z_k as the reference and x0_k as the start.
-            increments = [Trajectory(xn - ref.x, w_new - ref.w)
-                          for xn, ref in zip(new_x, refs, strict=True)]
-    return _Candidate(w_new, new_x0, new_x, stage_ws, cost_lin)
-
-
-def _within_bounds(problem: Problem, w: np.ndarray) -> bool:
-    names = problem.model.parameter_names
-    return all(lo <= w[names.index(k)] <= hi
-               for k, (lo, hi) in (problem.stopping.bounds or {}).items())
-
-
-def _nonlinear_cost(problem: Problem, w: np.ndarray, x0s: list[np.ndarray]):
-    """Merit of a point: the re-simulated cost (inf where the simulation fails)."""
     try:
-        cost, _, trajs = simulate_cost(problem, w, x0s)
-    except (_Stop, IllPosedLoopError):
-        return np.inf, None
-    return (cost if np.isfinite(cost) else np.inf), trajs
-
-
-def _globalize(problem: Problem, w: np.ndarray, cand: _Candidate, merit: float,
-               counters: dict) -> tuple[str, np.ndarray, list[np.ndarray], list[np.ndarray],
-                                        float]:
-    """Accept, damp or reject a candidate by the re-simulated cost.
-
-    Returns ``(verdict, w, x0s, trajectories, merit)`` with verdict
-    ``"full"`` (the undamped step, trajectory = the linear solution as in
-    the plain procedure), ``"damped"`` (trajectory = the re-simulation at
-    the shortened step) or ``"rejected"``.
-    """
-    x0_k = [rp.x0 for rp in problem.records]
-    tol = 1e-10 * max(merit, 1e-300) if np.isfinite(merit) else 0.0
-    if _within_bounds(problem, cand.w):
-        m_new, _ = _nonlinear_cost(problem, cand.w, cand.x0)
-        if m_new <= merit + tol:
-            return "full", cand.w, cand.x0, cand.x, m_new
-    if problem.damping is not None:
-        alpha = problem.damping.shrink
-        while alpha >= problem.damping.min_step:
-            w_a = w + alpha * (cand.w - w)
-            x0_a = [a + alpha * (b - a) for a, b in zip(x0_k, cand.x0, strict=True)]
-            if _within_bounds(problem, w_a):
-                m_a, trajs = _nonlinear_cost(problem, w_a, x0_a)
-                if m_a <= merit + tol and trajs is not None:
-                    counters["damped"] += 1
-                    return "damped", w_a, x0_a, trajs, m_a
-            alpha *= problem.damping.shrink
-    return "rejected", w, x0_k, [rp.x for rp in problem.records], merit
-
-
-def run(problem: Problem, guess: dict[str, float], options: dict,
-        start: object = "simulation") -> Estimate:
-    """Iterate the procedure until a stopping rule holds.
-
-    Overflow on a diverging iterate is expected and is detected by explicit
-    finiteness checks, which end the run with a reason; numpy's floating-point
-    warnings are therefore silenced here.
-    """
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return _run(problem, guess, options, start)
-
-
-def _run(problem: Problem, guess: dict[str, float], options: dict, start: object) -> Estimate:
-    model = problem.model
-    proc = problem.procedure
-    st = problem.stopping
-    an = problem.analysis
-    history: list[StepRecord] = []
-    warnings: list[str] = []
-    t_start = time.perf_counter()
-    status, message = "max_steps", ""
-    counters = {"steps": 0, "iterations": 0, "warned": False, "damped": 0, "rejected": 0}
-    w = problem.w.copy()
-    cost_prev = np.inf
-    globalized = problem.damping is not None or problem.regularization is not None
-    lm = problem.regularization
-    # The aids act only where the plain step fails its test: lambda starts at 0
-    # and the step at full length, so a start from which the plain procedure
-    # descends follows the plain procedure's path.
-    lam = 0.0
-    try:
-        try:
-            fitted, note = starting_trajectories(problem, w, start)
-        except StartFailed as exc:
-            raise _Stop("failed", str(exc)) from None
-        if an.ml:
-            _set_ml_weights(problem, [rp.y - f for rp, f in zip(problem.records, fitted,
-                                                                 strict=True)])
-        cost_initial = sum(_weighted_cost(rp, f) for rp, f in
-                           zip(problem.records, fitted, strict=True)) / problem.n_samples
-        if note:
-            warnings.append(note)
-        # divergence is judged against the larger of the start's cost and the
-        # cost of a zero model (a start from the data itself may fit it exactly)
-        blowup_ref = max(cost_initial, sum(float(np.sum(_weighted(rp, rp.y) ** 2))
-                                           for rp in problem.records) / problem.n_samples)
-        if an.auto_x0 is not None:
-            warnings.append(_choose_x0(problem, an.auto_x0))
-        merit = _nonlinear_cost(problem, w, [rp.x0 for rp in problem.records])[0] \
-            if globalized else np.inf
-    except _Stop as stop:
-        return _result(problem, guess, history, "failed",
-                       f"the initial trajectory (simulation at the guesses) failed: "
-                       f"{stop.message}", 0, 0, np.nan, options, warnings)
-    except IllPosedLoopError as exc:
-        return _result(problem, guess, history, "failed", f"at the guesses: {exc}", 0, 0,
-                       np.nan, options, warnings)
-    try:
-        while True:
-            if counters["steps"] + proc.steps_per_iteration > st.max_steps:
-                status = "max_steps"
-                message = (f"stopped after {counters['steps']} steps: the step limit "
-                           f"max_steps = {st.max_steps} leaves no room for another iteration")
-                break
-            counters["iterations"] += 1
-            if an.ml and counters["iterations"] > 1:
-                s = [rp.grid.sample_nodes for rp in problem.records]
-                _set_ml_weights(problem, [
-                    rp.y - model.output(rp.record.t, rp.x[si], w, rp.ev.u[si])
-                    for rp, si in zip(problem.records, s, strict=True)])
-                if globalized:
-                    merit = _nonlinear_cost(problem, w, [rp.x0 for rp in problem.records])[0]
-            x0_before = [rp.x0.copy() for rp in problem.records]
-            try:
-                cand = _iterate(problem, w, lam, history, counters, warnings, t_start)
-            except (SingularInformationError, FloatingPointError):
-                # A regularised step can pass where the plain one is singular or
-                # overflows: with Levenberg-Marquardt that is a rejected iteration.
-                if lm is None or lam * lm.increase > lm.maximum:
-                    raise
-                counters["rejected"] += 1
-                lam = max(lam * lm.increase, lm.initial)
-                continue
-            if not globalized:
-                _check_divergence(problem, cand.w, cand.x, cand.cost_lin, blowup_ref)
-                verdict, w_acc, x0_acc, x_acc = "full", cand.w, cand.x0, cand.x
-            else:
-                if not (np.all(np.isfinite(cand.w)) and all(np.all(np.isfinite(x))
-                                                            for x in cand.x)):
-                    verdict, w_acc, x0_acc, x_acc = "rejected", w, None, None
-                elif lam == 0.0 and _within_bounds(problem, cand.w) and _converged(
-                        st, w, cand.stage_ws, problem, cost_prev, cand.cost_lin, x0_before,
-                        cand.x0)[0]:
-                    # A plain step within the stopping tolerance ends the iteration as
-                    # it would end the plain procedure; the merit test would only see
-                    # the round-off of re-simulating at the minimum.
-                    verdict, w_acc, x0_acc, x_acc = "full", cand.w, cand.x0, cand.x
-                    merit_new = merit
-                else:
-                    verdict, w_acc, x0_acc, x_acc, merit_new = _globalize(
-                        problem, w, cand, merit, counters)
-                if verdict == "rejected":
-                    counters["rejected"] += 1
-                    if lm is not None and lam * lm.increase <= lm.maximum:
-                        lam = max(lam * lm.increase, lm.initial)
-                        continue
-                    raise _Stop("stalled", "no step along the update lowers the re-simulated "
-                                           "cost (a local minimum of the merit, or a guess "
-                                           "the aids cannot rescue)")
-                merit = merit_new
-                if lm is not None:
-                    lam = lam * lm.decrease if lam * lm.decrease >= lm.minimum else 0.0
-            for rp, xn, x0n in zip(problem.records, x_acc, x0_acc, strict=True):
-                rp.x, rp.x0 = xn, x0n
-            w_old, w = w, w_acc
-            if verdict == "damped":
-                cost_prev = np.inf
-                continue  # a damped step is never a converged one
-            done, why = _converged(st, w_old, cand.stage_ws, problem, cost_prev,
-                                   cand.cost_lin, x0_before, x0_acc)
-            cost_prev = cand.cost_lin
-            if problem.continuity:
-                problem.penalty *= problem.penalty_growth
-            if done:
-                status, message = "converged", why
-                break
-    except _Stop as stop:
-        status, message = stop.status, stop.message
-    except SingularInformationError as exc:
-        if counters["steps"] == 0:
-            status, message = "singular", str(exc)
-        else:
-            # V was regular at the guess: the iterate has run into a region
-            # where the outputs no longer tell the parameters apart.
-            status = "diverged"
-            message = f"V became numerically singular at step {counters['steps'] + 1}: {exc}"
-    except IllPosedLoopError as exc:
-        status, message = "failed", str(exc)
-    except FloatingPointError as exc:
-        status, message = "diverged", str(exc)
-    problem.w = w
-    if globalized:
-        warnings.append(f"globalization: {counters['damped']} damped and "
-                        f"{counters['rejected']} rejected iterations, "
-                        f"{problem.n_simulations} re-simulations")
-    return _result(problem, guess, history, status, message, counters["steps"],
-                   counters["iterations"], cost_initial, options, warnings)
+        evaluators = [_Evaluator(problem.model, rp.ev.t, rp.ev.u, ref)
+                      for rp, ref in zip(problem.records, refs, strict=True)]
+        for stage in range(1, problem.procedure.steps_per_iteration + 1):
+            sens = _sensitivities(problem, refs, state.x0, increments, evaluators)
+            sol = solve_step(*_assemble(problem, sens, state.x0), problem.labels(),
+                             levenberg_marquardt=state.lam)
+            state = replace(state, n_steps=state.n_steps + 1)
+            w_new = w.copy()
+            w_new[problem.w_free] += sol.delta[:cw]
+            stage_ws.append(w_new)
+            new_x, new_x0, lin_res = [], [], []
+            for r, (rp, d_r) in enumerate(zip(problem.records,
+                                              _record_deltas(problem, sol.delta), strict=True)):
+                x0n = state.x0[r].copy()
+                x0n[rp.x_free] += d_r[cw:]
+                new_x0.append(x0n)
+                new_x.append(sens[r].propagation.states(rp.ev, d_r))
+                lin_res.append(rp.y - sens[r].y_part - sens[r].Yz @ d_r)
+            rec = _step_record(state, stage, w_new, new_x0, sol, lin_res)
+            state = _rcond_checked(replace(state, history=(*state.history, rec)), sol)
+            if problem.callback is not None:
+                problem.callback(rec)
+            if stage < problem.procedure.steps_per_iteration:
+                # Later steps keep z_k as the reference and x0_k as the start.
+                increments = [Trajectory(xn - ref.x, w_new - ref.w)
+                              for xn, ref in zip(new_x, refs, strict=True)]
+    except (SingularInformationError, FloatingPointError, IllPosedLoopError) as exc:
+        return state, None, exc
+    return state, _Candidate(w_new, new_x0, new_x, stage_ws, sol.cost / problem.n_samples), None
 
 
 def _check_divergence(problem: Problem, w: np.ndarray, xs: list[np.ndarray], cost: float,
                       reference: float) -> None:
     st = problem.stopping
-    names = problem.model.parameter_names
     if not np.all(np.isfinite(w)) or not all(np.all(np.isfinite(x)) for x in xs):
-        raise _Stop("diverged", "the iterate became non-finite")
+        raise _Stop(Status.DIVERGED, "the iterate became non-finite")
     if not np.isfinite(cost):
-        raise _Stop("diverged", "the cost of the linear solution is not finite")
+        raise _Stop(Status.DIVERGED, "the cost of the linear solution is not finite")
     if cost > st.blowup * max(reference, 1e-300):
-        raise _Stop("diverged", f"the cost J/N = {cost:.3g} grew beyond {st.blowup:g} times "
-                                f"its initial value {reference:.3g}")
-    for name, (lo, hi) in (st.bounds or {}).items():
-        v = w[names.index(name)]
-        if not lo <= v <= hi:
-            raise _Stop("diverged", f"parameter {name} = {v:.6g} left its bounds [{lo:g}, {hi:g}]")
+        raise _Stop(Status.DIVERGED, f"the cost J/N = {cost:.3g} grew beyond {st.blowup:g} "
+                                     f"times its initial value {reference:.3g}")
+    why = problem.bounds.violation(w)
+    if why is not None:
+        raise _Stop(Status.DIVERGED, why)
 
 
 def _converged(st: Stopping, w_old: np.ndarray, stage_ws: list[np.ndarray], problem: Problem,
-               cost_prev: float, cost: float, x0_old: list[np.ndarray],
-               x0_new: list[np.ndarray]) -> tuple[bool, str]:
+               cost_prev: float, cost: float, x0_old: Sequence[np.ndarray],
+               x0_new: Sequence[np.ndarray]) -> tuple[bool, str]:
     """The stopping rule, applied to every step of the iteration.
 
     The paper's rule compares the iterate with the previous one. A
@@ -582,13 +468,208 @@ def _converged(st: Stopping, w_old: np.ndarray, stage_ws: list[np.ndarray], prob
     return False, ""
 
 
+def run(problem: Problem, guess: dict[str, float], options: dict,
+        start: object = "simulation") -> Estimate:
+    """Iterate the procedure until a stopping rule holds.
+
+    Overflow on a diverging iterate is expected and is detected by explicit
+    finiteness checks, which end the run with a reason; numpy's floating-point
+    warnings are therefore silenced here.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        state = _begin(IterationState(problem, problem.w.copy(), tuple(problem.x0),
+                                      tuple(np.zeros((rp.ev.t.size, problem.model.n_states))
+                                            for rp in problem.records)), start)
+        if state.status is not None:
+            return _result(state, guess, options)
+        while state.status is None:
+            state = _one_iteration(state)
+        if problem.aids:
+            state = replace(state, warnings=(*state.warnings, (
+                f"globalization: {state.n_damped} damped and {state.n_rejected} rejected "
+                f"iterations, {state.n_simulations} re-simulations")))
+        return _result(state, guess, options)
+
+
+def _begin(state: IterationState, start: object) -> IterationState:
+    """The first trajectory, the weighting at it, the initial cost and merit.
+
+    A start that fails ends the run: the state then has the status ``failed``.
+    """
+    try:
+        return _started(state, start)
+    except StartFailed as exc:
+        return replace(state, status=Status.FAILED, n_simulations=exc.n_simulations, message=(
+            f"the initial trajectory (simulation at the guesses) failed: {exc}"))
+    except _Failed as exc:
+        return replace(exc.state, status=Status.FAILED, message=f"at the guesses: {exc.error}")
+
+
+class _Failed(Exception):
+    """A model whose loop is ill posed at ``state``."""
+
+    def __init__(self, state: IterationState, error: IllPosedLoopError):
+        super().__init__(str(error))
+        self.state, self.error = state, error
+
+
+def _started(state: IterationState, start: object) -> IterationState:
+    problem = state.problem
+    first = starting_trajectories(problem.model, problem.records, state.w, state.x0, start,
+                                  tolerant=bool(problem.continuity))
+    state = replace(state, x=tuple(first.x), n_simulations=first.n_simulations)
+    try:
+        if problem.analysis.ml:
+            problem = _ml_weighted(problem, [rp.y - f for rp, f in
+                                             zip(problem.records, first.fitted, strict=True)])
+        cost_initial = sum(_weighted_cost(rp, f) for rp, f in
+                           zip(problem.records, first.fitted, strict=True)) / problem.n_samples
+        # divergence is judged against the larger of the start's cost and the
+        # cost of a zero model (a start from the data itself may fit it exactly)
+        blowup_ref = max(cost_initial, sum(float(np.sum(_weighted(rp, rp.y) ** 2))
+                                           for rp in problem.records) / problem.n_samples)
+        state = replace(state, problem=problem, cost_initial=cost_initial,
+                        blowup_ref=blowup_ref, warnings=(first.note,) if first.note else ())
+        if problem.analysis.auto_x0 is not None:
+            problem, note = _choose_x0(problem, state.w, state.x0, state.x,
+                                       problem.analysis.auto_x0)
+            state = replace(state, problem=problem, warnings=(*state.warnings, note))
+    except IllPosedLoopError as exc:
+        raise _Failed(replace(state, problem=problem, cost_initial=np.nan), exc) from None
+    if problem.aids:
+        merit = _Merit(problem)
+        state = replace(state, merit=merit(state.w, state.x0)[0],
+                        n_simulations=state.n_simulations + merit.calls)
+    return state
+
+
+def _reweighted(state: IterationState) -> IterationState:
+    """Maximum likelihood: ``Q = R^-1`` from the residuals of the current iterate."""
+    problem, w = state.problem, state.w
+    s = [rp.grid.sample_nodes for rp in problem.records]
+    problem = _ml_weighted(problem, [
+        rp.y - problem.model.output(rp.record.t, x[si], w, rp.ev.u[si])
+        for rp, x, si in zip(problem.records, state.x, s, strict=True)])
+    state = replace(state, problem=problem)
+    if problem.aids:
+        merit = _Merit(problem)
+        state = replace(state, merit=merit(w, state.x0)[0],
+                        n_simulations=state.n_simulations + merit.calls)
+    return state
+
+
+def _one_iteration(state: IterationState) -> IterationState:
+    """One iteration of the procedure: the new state (with ``status`` set when it ends)."""
+    problem = state.problem
+    st = problem.stopping
+    if state.n_steps + problem.procedure.steps_per_iteration > st.max_steps:
+        return replace(state, status=Status.MAX_STEPS, message=(
+            f"stopped after {state.n_steps} steps: the step limit max_steps = "
+            f"{st.max_steps} leaves no room for another iteration"))
+    state = replace(state, n_iterations=state.n_iterations + 1)
+    try:
+        if problem.analysis.ml and state.n_iterations > 1:
+            state = _reweighted(state)
+    except IllPosedLoopError as exc:
+        return _ended(state, exc)
+    state, cand, err = _iterate(state)
+    if err is not None:
+        # A regularised step can pass where the plain one is singular or
+        # overflows: with Levenberg-Marquardt that is a rejected iteration.
+        lam = None if isinstance(err, IllPosedLoopError) else _retry(state)
+        if lam is None:
+            return _ended(state, err)
+        return replace(state, n_rejected=state.n_rejected + 1, lam=lam)
+    try:
+        return _accept(state, cand)
+    except (_Stop, SingularInformationError, IllPosedLoopError, FloatingPointError) as exc:
+        return _ended(state, exc)
+
+
+def _retry(state: IterationState) -> float | None:
+    """The ``lambda`` of the first aid that retries a rejected iteration, if any."""
+    for aid in state.problem.aids:
+        lam = aid.retry(state.lam)
+        if lam is not None:
+            return lam
+    return None
+
+
+def _judge(state: IterationState, cand: _Candidate) -> tuple[Verdict, int]:
+    """The step aids' verdict on the candidate, and the simulations it took."""
+    problem = state.problem
+    if not problem.aids:
+        _check_divergence(problem, cand.w, cand.x, cand.cost_lin, state.blowup_ref)
+        return Verdict("full", cand.w, cand.x0, cand.x, state.merit), 0
+    trial = Trial(state.w, list(state.x0), list(state.x), cand.w, cand.x0, cand.x, state.merit,
+                  state.lam, lambda: _converged(problem.stopping, state.w, cand.stage_ws,
+                                                problem, state.cost_prev, cand.cost_lin,
+                                                state.x0, cand.x0)[0])
+    merit = _Merit(problem)
+    for aid in problem.aids:
+        verdict = aid.judge(trial, merit)
+        if verdict is not None:
+            return verdict, merit.calls
+    return REJECTED, merit.calls
+
+
+def _accept(state: IterationState, cand: _Candidate) -> IterationState:
+    """Judge the candidate, take the verdict, and apply the stopping rule."""
+    problem = state.problem
+    verdict, n_sim = _judge(state, cand)
+    state = replace(state, n_simulations=state.n_simulations + n_sim)
+    if verdict.kind == "rejected":
+        lam = _retry(state)
+        state = replace(state, n_rejected=state.n_rejected + 1)
+        if lam is None:
+            return _ended(state, _Stop(Status.STALLED, (
+                "no step along the update lowers the re-simulated cost (a local minimum of "
+                "the merit, or a guess the aids cannot rescue)")))
+        return replace(state, lam=lam)
+    lam = state.lam
+    for aid in problem.aids:
+        lam = aid.relax(lam)
+    w_old, x0_old = state.w, state.x0
+    state = replace(state, w=verdict.w, x0=tuple(verdict.x0), x=tuple(verdict.x),
+                    merit=verdict.merit, lam=lam)
+    if verdict.kind == "damped":
+        # a damped step is never a converged one
+        return replace(state, n_damped=state.n_damped + 1, cost_prev=np.inf)
+    done, why = _converged(problem.stopping, w_old, cand.stage_ws, problem, state.cost_prev,
+                           cand.cost_lin, x0_old, verdict.x0)
+    state = replace(state, cost_prev=cand.cost_lin)
+    if problem.continuity:
+        state = replace(state, problem=replace(problem,
+                                               penalty=problem.penalty * problem.penalty_growth))
+    if done:
+        state = replace(state, status=Status.CONVERGED, message=why)
+    return state
+
+
+def _ended(state: IterationState, exc: Exception) -> IterationState:
+    """The state with the status and message of what ended the iteration."""
+    if isinstance(exc, _Stop):
+        status, message = exc.status, exc.message
+    elif isinstance(exc, SingularInformationError):
+        if state.n_steps == 0:
+            status, message = Status.SINGULAR, str(exc)
+        else:
+            # V was regular at the guess: the iterate has run into a region
+            # where the outputs no longer tell the parameters apart.
+            status = Status.DIVERGED
+            message = f"V became numerically singular at step {state.n_steps + 1}: {exc}"
+    elif isinstance(exc, IllPosedLoopError):
+        status, message = Status.FAILED, str(exc)
+    else:  # FloatingPointError
+        status, message = Status.DIVERGED, str(exc)
+    return replace(state, status=status, message=message)
+
+
 def _uncertainty(problem: Problem, w: np.ndarray, x0s: list[np.ndarray],
                  trajs: list[np.ndarray], fitted: list[np.ndarray]) -> Uncertainty:
     """Cramer-Rao bounds from the sensitivities of the re-simulated model."""
-    for rp, x0, x in zip(problem.records, x0s, trajs, strict=True):
-        rp.x0, rp.x = x0, x
     refs = [Trajectory(x, w) for x in trajs]
-    sens = _sensitivities(problem, refs, None)
+    sens = _sensitivities(problem, refs, x0s, None)
     residuals = [rp.y - f for rp, f in zip(problem.records, fitted, strict=True)]
     Yz = [problem.embed(r, s.Yz) for r, s in enumerate(sens)]
     values = np.concatenate([w[problem.w_free]] + [x0[rp.x_free] for rp, x0 in
@@ -600,14 +681,14 @@ def _uncertainty(problem: Problem, w: np.ndarray, x0s: list[np.ndarray],
                       coloured=problem.analysis.coloured)
 
 
-def _result(problem: Problem, guess: dict[str, float], history: list[StepRecord], status: str,
-            message: str, n_steps: int, n_iter: int, cost_initial: float, options: dict,
-            warnings: list[str]) -> Estimate:
+def _result(state: IterationState, guess: dict[str, float], options: dict) -> Estimate:
+    """The estimate at the final state: re-simulated, with its uncertainty."""
+    problem, w = state.problem, state.w
     model = problem.model
-    w = problem.w
-    x0s = [rp.x0.copy() for rp in problem.records]
+    x0s = [v.copy() for v in state.x0]
     labels = problem.labels()
     c = len(labels)
+    status, message, warnings = state.status, state.message, list(state.warnings)
     unc = None
     try:
         cost, fitted, trajs = simulate_cost(problem, w, x0s)
@@ -615,8 +696,8 @@ def _result(problem: Problem, guess: dict[str, float], history: list[StepRecord]
         cost = np.inf
         fitted = [np.full((rp.record.n_samples, model.n_outputs), np.nan)
                   for rp in problem.records]
-        if status == "converged":
-            status, message = "failed", f"converged, but re-simulation failed: {exc}"
+        if status == Status.CONVERGED:
+            status, message = Status.FAILED, f"converged, but re-simulation failed: {exc}"
     else:
         try:
             unc = _uncertainty(problem, w, x0s, trajs, fitted)
@@ -626,18 +707,16 @@ def _result(problem: Problem, guess: dict[str, float], history: list[StepRecord]
     residuals = [rp.y - f for rp, f in zip(problem.records, fitted, strict=True)]
     R = noise_covariance(residuals, [rp.mask for rp in problem.records])
     nan_cc = np.full((c, c), np.nan)
-    if problem.analysis.ml:
-        cost_ml = float(np.prod(np.diag(R)))
-    else:
-        cost_ml = float("nan")
+    cost_ml = float(np.prod(np.diag(R))) if problem.analysis.ml else float("nan")
     return Estimate(
         params=dict(zip(model.parameter_names, map(float, w), strict=True)),
         x0=x0s,
         free_parameters=[model.parameter_names[i] for i in problem.w_free],
         free_states=[[model.state_names[i] for i in rp.x_free] for rp in problem.records],
-        converged=status == "converged", status=status, message=message,
-        method=problem.procedure.name, n_steps=n_steps, n_iterations=n_iter, history=history,
-        cost=float(cost), cost_initial=float(cost_initial), n_samples=problem.n_samples,
+        converged=status == Status.CONVERGED, status=status, message=message,
+        method=problem.procedure.name, n_steps=state.n_steps,
+        n_iterations=state.n_iterations, history=list(state.history),
+        cost=float(cost), cost_initial=float(state.cost_initial), n_samples=problem.n_samples,
         state_names=list(model.state_names), output_names=list(model.output_names),
         guess=dict(guess), fitted=fitted, options=options,
         labels=labels,
@@ -646,4 +725,4 @@ def _result(problem: Problem, guess: dict[str, float], history: list[StepRecord]
         if unc else {k: float("nan") for k in labels},
         correlation=unc.correlation if unc else nan_cc,
         noise_covariance=R, det_r=cost_ml, flags=list(unc.flags) if unc else [],
-        warnings=warnings, n_simulations=problem.n_simulations)
+        warnings=warnings, n_simulations=state.n_simulations + 1)

@@ -10,13 +10,14 @@ import numpy as np
 from ..grid import Grid
 from ..models.base import Model
 from ..record import Record
-from .engine import Analysis, Problem, RecordProblem, Stopping, run
+from .aids import Bounds, first_segment_states, step_aids, with_continuation, with_segments
+from .engine import Problem, RecordProblem, run
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
-from .options import DEFAULTS
+from .options import DEFAULTS, EstimateOptions
 from .procedures import Procedure, get_procedure
 from .result import Estimate, StepRecord
 
-__all__ = ["estimate"]
+__all__ = ["estimate", "estimate_with"]
 
 ParamsLike = Mapping[str, float] | Sequence[float] | np.ndarray
 
@@ -26,11 +27,12 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              x0: ParamsLike | Sequence[ParamsLike] | None = None,
              estimate_x0: str | Sequence[str] | Sequence[Sequence[str]] = DEFAULTS.estimate_x0,
              method: str | Procedure = DEFAULTS.method, weights: object = None,
-             refine: int = DEFAULTS.refine, max_step: float | None = None,
+             refine: int = DEFAULTS.refine, max_step: float | None = DEFAULTS.max_step,
              tol: float = DEFAULTS.tol, stop: str = DEFAULTS.stop,
              cost_tol: float = DEFAULTS.cost_tol, max_steps: int = DEFAULTS.max_steps,
              bounds: Mapping[str, tuple[float, float]] | None = None,
-             blowup: float = DEFAULTS.blowup, coloured_residuals: bool = False,
+             blowup: float = DEFAULTS.blowup,
+             coloured_residuals: bool = DEFAULTS.coloured_residuals,
              rcond_warning: float = DEFAULTS.rcond_warning,
              auto_rcond: float = DEFAULTS.auto_rcond, damping: Backtracking | bool | None = None,
              levenberg_marquardt: LevenbergMarquardt | bool | None = None,
@@ -116,182 +118,101 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
     >>> res = estimate(model, record, {"k": 1.5, "be": 20.0}, method="kogan")  # doctest: +SKIP
     >>> print(res.summary())  # doctest: +SKIP
     """
-    if int(max_steps) != max_steps or max_steps < 1:
-        raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
-    args = dict(free=free, estimate_x0=estimate_x0, method=method, weights=weights,
-                refine=refine, max_step=max_step, tol=tol, stop=stop, cost_tol=cost_tol,
-                max_steps=int(max_steps), bounds=bounds, blowup=blowup,
-                coloured_residuals=coloured_residuals, rcond_warning=rcond_warning,
-                auto_rcond=auto_rcond, damping=damping,
-                levenberg_marquardt=levenberg_marquardt, start=start, callback=callback)
-    if continuation is not None:
-        if not isinstance(continuation, Continuation):
-            raise TypeError("`continuation` must be a Continuation.")
-        return _with_continuation(model, _as_records(records), guess, x0, continuation,
-                                  dict(args, segments=segments))
-    if segments is not None and segments is not False:
-        seg = segments if isinstance(segments, Segments) else Segments(count=int(segments))
-        return _with_segments(model, _as_records(records), guess, x0, seg, args)
-    problem, guess_d, options = _prepare(model, records, guess, x0, **args)
-    return run(problem, guess_d, options, start=start)
+    opts = EstimateOptions(
+        free=free, x0=x0, estimate_x0=estimate_x0, method=method, weights=weights,
+        refine=refine, max_step=max_step, tol=tol, stop=stop, cost_tol=cost_tol,
+        max_steps=max_steps, bounds=bounds, blowup=blowup,
+        coloured_residuals=coloured_residuals, rcond_warning=rcond_warning,
+        auto_rcond=auto_rcond, damping=damping, levenberg_marquardt=levenberg_marquardt,
+        segments=segments, start=start, continuation=continuation, callback=callback)
+    return estimate_with(model, records, guess, opts)
 
 
-def _prepare(model: Model, records, guess, x0, *, free, estimate_x0, method, weights, refine,
-             max_step, tol, stop, cost_tol, max_steps, bounds, blowup, coloured_residuals,
-             rcond_warning, auto_rcond, damping, levenberg_marquardt, start, callback):
-    """Validate the arguments and build the engine's problem."""
-    procedure = get_procedure(method)
+def estimate_with(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
+                  options: EstimateOptions) -> Estimate:
+    """:func:`estimate` with its keywords gathered in an :class:`EstimateOptions`.
+
+    The drivers of the aids (continuation, multiple shooting) call it again
+    on windows or segments of the records, with options derived by
+    :func:`dataclasses.replace`.
+    """
+    def solve(recs: list[Record], g: object, x0: object, o: EstimateOptions) -> Estimate:
+        return estimate_with(model, recs, g, replace(o, x0=x0))
+
+    if options.continuation is not None:
+        return with_continuation(_as_records(records), guess, options.x0, options, solve)
+    if options.segments is not None:
+        recs = _as_records(records)
+        w = model.parameter_vector(guess, "guess")
+        x0s = _initial_states(model, options.x0, len(recs))
+        first_free = first_segment_states(
+            options.estimate_x0, lambda spec: _free_states(model, spec, len(recs)),
+            model.n_states, len(recs))
+
+        def prepare(parts: list[Record], x0_parts: list, o: EstimateOptions):
+            return _prepare(model, parts, guess, replace(o, x0=x0_parts))
+
+        return with_segments(model, recs, w, x0s, first_free, options, prepare, run, solve)
+    problem, guess_d, opts = _prepare(model, records, guess, options)
+    return run(problem, guess_d, opts, start=options.start)
+
+
+def _prepare(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
+             opts: EstimateOptions) -> tuple[Problem, dict[str, float], dict]:
+    """Check the options against the model and build the engine's problem.
+
+    Returns the problem, the guesses by name and the options as
+    ``Estimate.options`` records them.
+    """
+    procedure = get_procedure(opts.method)
     recs = _as_records(records)
+    free = opts.free
     w = model.parameter_vector(guess, "guess")
     w_free = np.array(model.index_of("parameter", list(free)) if free is not None
                       else range(model.n_parameters), dtype=int)
     if free is not None and len(set(free)) != len(free):
         raise ValueError(f"`free` repeats names: {list(free)}.")
-    x0s = _initial_states(model, x0, len(recs))
-    auto = isinstance(estimate_x0, str) and estimate_x0 == "auto"
-    x_free = _free_states(model, "none" if auto else estimate_x0, len(recs))
+    x0s = _initial_states(model, opts.x0, len(recs))
+    auto = opts.auto_x0
+    x_free = _free_states(model, "none" if auto else opts.estimate_x0, len(recs))
     if w_free.size == 0 and all(f.size == 0 for f in x_free) and not auto:
         raise ValueError("nothing to estimate: `free` is empty and `estimate_x0` is 'none'.")
-    bounds = _check_bounds(model, bounds, w)
-    for name, value in (("tol", tol), ("cost_tol", cost_tol), ("blowup", blowup)):
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"`{name}` must be a positive number, got {value!r}.")
-    if stop not in ("parameters", "cost"):
-        raise ValueError(f"`stop` must be 'parameters' or 'cost', got {stop!r}.")
-    ml = isinstance(weights, str)
-    if ml and weights != "ml":
-        raise ValueError(f"`weights` must be an array or 'ml', got {weights!r}.")
-    weight_list = _weights_per_record(None if ml else weights, len(recs))
+    bounds = _check_bounds(model, opts.bounds, w)
+    opts.check()
+    weight_list = _weights_per_record(None if opts.ml else opts.weights, len(recs))
     problems = []
     for r, rec in enumerate(recs):
         y, mask = _outputs_for(model, rec, r)
-        grid = Grid.from_samples(rec.t, refine=refine, max_step=max_step)
+        grid = Grid.from_samples(rec.t, refine=opts.refine, max_step=opts.max_step)
         ev = grid.evaluation_points(rec)
         L = _sqrt_weights(weight_list[r], rec.n_samples, model.n_outputs, mask, r)
-        problems.append(RecordProblem(rec, grid, ev, L, x_free[r], x0s[r].copy(),
-                                      np.zeros((ev.t.size, model.n_states)), y, mask))
-    stopping = Stopping(rule=stop, tol=float(tol), cost_tol=float(cost_tol),
-                        max_steps=int(max_steps), blowup=float(blowup), bounds=bounds)
-    for name, value in (("rcond_warning", rcond_warning), ("auto_rcond", auto_rcond)):
-        if not (np.isfinite(value) and 0 < value < 1):
-            raise ValueError(f"`{name}` must be in (0, 1), got {value!r}.")
-    analysis = Analysis(ml=ml, coloured=bool(coloured_residuals),
-                        rcond_warning=float(rcond_warning),
-                        auto_x0=float(auto_rcond) if auto else None)
-    if damping is True:
-        damping = Backtracking()
-    if levenberg_marquardt is True:
-        levenberg_marquardt = LevenbergMarquardt()
-    if damping not in (None, False) and not isinstance(damping, Backtracking):
-        raise TypeError("`damping` must be a Backtracking or True.")
-    if levenberg_marquardt not in (None, False) and not isinstance(levenberg_marquardt,
-                                                                    LevenbergMarquardt):
-        raise TypeError("`levenberg_marquardt` must be a LevenbergMarquardt or True.")
-    problem = Problem(model, procedure, problems, w.copy(), w_free, stopping, analysis, callback,
-                      damping=damping or None, regularization=levenberg_marquardt or None)
-    options = dict(method=procedure.name, free=[model.parameter_names[i] for i in w_free],
-                   estimate_x0="auto" if auto else [[model.state_names[i] for i in f]
-                                                    for f in x_free],
-                   x0=[v.tolist() for v in x0s], refine=refine, max_step=max_step, tol=tol,
-                   stop=stop, cost_tol=cost_tol, max_steps=max_steps, bounds=bounds,
-                   blowup=blowup, weights="ml" if ml else ("given" if weights is not None
-                                                            else "identity"),
-                   coloured_residuals=bool(coloured_residuals), auto_x0=auto,
-                   damping=repr(damping) if damping else None,
-                   levenberg_marquardt=repr(levenberg_marquardt) if levenberg_marquardt
-                   else None, start=repr(start))
-    guess_d = dict(zip(model.parameter_names, map(float, w), strict=True))
-    return problem, guess_d, options
+        problems.append(RecordProblem(rec, grid, ev, L, x_free[r], y, mask))
+    stopping = opts.stopping(bounds)
+    problem = Problem(model, procedure, tuple(problems), w.copy(),
+                      tuple(v.copy() for v in x0s), w_free, stopping, opts.analysis(),
+                      step_aids(opts.damping, opts.levenberg_marquardt,
+                                Bounds(tuple(model.parameter_names), bounds)),
+                      opts.callback)
+    return problem, dict(zip(model.parameter_names, map(float, w), strict=True)), \
+        _recorded_options(model, opts, procedure, w_free, x_free, x0s, bounds)
 
 
-def _merge(first: Estimate, final: Estimate, note: str) -> Estimate:
-    """The final estimate, with the history and counts of a preliminary phase in front."""
-    hist = [replace(h, step=i + 1) for i, h in enumerate(first.history + final.history)]
-    return replace(final, history=hist, n_steps=first.n_steps + final.n_steps,
-                   n_iterations=first.n_iterations + final.n_iterations, guess=first.guess,
-                   n_simulations=first.n_simulations + final.n_simulations,
-                   cost_initial=first.cost_initial,
-                   warnings=[note, *first.warnings, *final.warnings])
-
-
-def _with_continuation(model, recs: list[Record], guess, x0, cont: Continuation,
-                       args: dict) -> Estimate:
-    """Fit the first fractions of the records, each from the previous estimate."""
-    g, x0g, prev, notes = guess, x0, None, []
-    for frac in cont.fractions:
-        part = recs if frac == 1.0 else [_window(r, frac) for r in recs]
-        window_args = args if frac == 1.0 or cont.max_steps is None else dict(
-            args, max_steps=min(cont.max_steps, args["max_steps"]))
-        res = estimate(model, part, g, x0=x0g, **window_args)
-        notes.append(f"{frac:g}: {res.status} in {res.n_steps} steps")
-        if frac < 1.0 and res.converged:
-            g, x0g = res.params, [v.copy() for v in res.x0]
-        prev = res if prev is None else _merge(prev, res, "")
-    return replace(prev, warnings=["continuation over the record length: " + "; ".join(notes)]
-                   + [w for w in prev.warnings if w])
-
-
-def _window(rec: Record, frac: float) -> Record:
-    t_end = rec.t[0] + frac * (rec.t[-1] - rec.t[0])
-    n = max(3, int(np.searchsorted(rec.t, t_end, side="right")))
-    return _slice(rec, 0, n)
-
-
-def _slice(rec: Record, i0: int, i1: int, drop_first: bool = False) -> Record:
-    y = None if rec.y is None else np.where(rec.mask, rec.y, np.nan)[i0:i1].copy()
-    if drop_first and y is not None:
-        y[0] = np.nan  # a shared boundary sample counts once, in the segment before
-    u = rec._u_fun if rec._u_fun is not None else rec.u[i0:i1]
-    return Record(rec.t[i0:i1], u, y, inputs=rec.input_names, outputs=rec.output_names,
-                  interpolation=rec.interpolation, missing="drop", units=rec.units,
-                  name=rec.name)
-
-
-def _with_segments(model, recs: list[Record], guess, x0, seg: Segments, args: dict) -> Estimate:
-    """Multiple shooting: estimate on segments with continuity penalties, then polish."""
-    from ..simulate import integrate_fixed
-
-    w = model.parameter_vector(guess, "guess")
-    x0s = _initial_states(model, x0, len(recs))
-    parts, x0_parts, free_parts, links, owners = [], [], [], [], []
-    first_free = _free_states(model, args["estimate_x0"], len(recs)) \
-        if args["estimate_x0"] != "auto" else [np.arange(model.n_states)] * len(recs)
-    for r, rec in enumerate(recs):
-        count = min(seg.count, max(1, (rec.n_samples - 1) // 2))
-        cuts = np.linspace(0, rec.n_samples - 1, count + 1).round().astype(int)
-        x_start = x0s[r]
-        for s_i in range(count):
-            part = _slice(rec, cuts[s_i], cuts[s_i + 1] + 1, drop_first=s_i > 0)
-            if s_i > 0:
-                links.append((len(parts) - 1, len(parts)))
-            parts.append(part)
-            owners.append(r)
-            x0_parts.append(x_start.copy())
-            free_parts.append([model.state_names[i] for i in first_free[r]] if s_i == 0
-                              else list(model.state_names))
-            # the next segment starts where this one's simulation at the guesses ends
-            grid = Grid.from_samples(part.t, refine=args["refine"], max_step=args["max_step"])
-            xn, _, ok, _ = integrate_fixed(model, w, x_start, grid, grid.evaluation_points(part))
-            if ok and np.all(np.abs(xn[-1]) < 1e6 * (1 + np.abs(x0s[r]).max())):
-                x_start = xn[-1]
-    seg_args = dict(args, estimate_x0=free_parts)
-    problem, guess_d, options = _prepare(model, parts, guess, x0_parts, **seg_args)
-    n_tot = problem.n_samples
-    rms = np.sqrt(np.mean(np.asarray(x0_parts) ** 2, axis=0))
-    rms = np.where(rms > 1e-6 * max(rms.max(), 1e-300), rms, max(rms.max(), 1.0))
-    scale = seg.penalty * np.sqrt(n_tot / max(len(links), 1)) / rms
-    problem.continuity = [(a, b, scale) for a, b in links]
-    problem.penalty_growth = seg.growth
-    options["segments"] = repr(seg)
-    res = run(problem, guess_d, options, start=args["start"])
-    note = (f"multiple shooting: {len(parts)} segments, {res.status} in {res.n_steps} steps"
-            f" ({res.message})")
-    if not seg.polish or res.status not in ("converged", "max_steps"):
-        return replace(res, warnings=[note, *res.warnings])
-    first = [owners.index(r) for r in range(len(recs))]
-    polish_args = dict(args, start="simulation")
-    final = estimate(model, recs, res.params, x0=[res.x0[i] for i in first], **polish_args)
-    return _merge(res, final, note + "; then single-shooting polish")
+def _recorded_options(model: Model, opts: EstimateOptions, procedure: Procedure,
+                      w_free: np.ndarray, x_free: list[np.ndarray], x0s: list[np.ndarray],
+                      bounds: dict | None) -> dict:
+    """The options as ``Estimate.options`` keeps them, for repeating the run."""
+    return dict(method=procedure.name, free=[model.parameter_names[i] for i in w_free],
+                estimate_x0="auto" if opts.auto_x0 else [[model.state_names[i] for i in f]
+                                                         for f in x_free],
+                x0=[v.tolist() for v in x0s], refine=opts.refine, max_step=opts.max_step,
+                tol=opts.tol, stop=opts.stop, cost_tol=opts.cost_tol,
+                max_steps=opts.max_steps, bounds=bounds, blowup=opts.blowup,
+                weights="ml" if opts.ml else ("given" if opts.weights is not None
+                                              else "identity"),
+                coloured_residuals=bool(opts.coloured_residuals), auto_x0=opts.auto_x0,
+                damping=repr(opts.damping) if opts.damping else None,
+                levenberg_marquardt=repr(opts.levenberg_marquardt)
+                if opts.levenberg_marquardt else None, start=repr(opts.start))
 
 
 def _as_records(records: Record | Sequence[Record]) -> list[Record]:

@@ -1,16 +1,27 @@
-"""The defaults of an estimation, in one place.
+"""The options of an estimation, in one place: their defaults and their checks.
 
 :func:`lftid.estimate`, the engine's stopping rules and the configuration's
 ``[estimate]`` table all take their defaults from :data:`DEFAULTS`, so that
 a default changed here changes everywhere (the paper's stopping rule:
 ``tol = 1e-3`` on the relative change of the parameters).
+:class:`EstimateOptions` is the frozen, checked form of the keyword
+arguments of :func:`lftid.estimate`: the checks that need no model are made
+once, when it is built; the aids given as ``True`` or a count become their
+objects. :class:`Stopping` and :class:`Analysis` are the parts the engine
+reads.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
-__all__ = ["DEFAULTS", "EstimateDefaults"]
+import numpy as np
+
+from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
+
+__all__ = ["DEFAULTS", "Analysis", "EstimateDefaults", "EstimateOptions", "Stopping"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +36,8 @@ class EstimateDefaults:
         Which initial states to estimate (``"none"``).
     refine : int
         Integration substeps per sample interval of the fixed RK4 grid.
+    max_step : float or None
+        Longest integration step [s] (``None``: the sample interval / refine).
     tol : float
         The paper's stopping rule: largest relative change of the estimated
         parameters over an iteration.
@@ -36,6 +49,8 @@ class EstimateDefaults:
         Most linear least-squares solves.
     blowup : float
         Diverged when ``J/N`` exceeds this multiple of the initial one.
+    coloured_residuals : bool
+        Correct the Cramer-Rao bounds for coloured residuals.
     rcond_warning : float
         Warn when the Rcond of ``V`` falls below it.
     auto_rcond : float
@@ -47,11 +62,13 @@ class EstimateDefaults:
     method: str = "ql2"
     estimate_x0: str = "none"
     refine: int = 4
+    max_step: float | None = None
     tol: float = 1e-3
     stop: str = "parameters"
     cost_tol: float = 1e-8
     max_steps: int = 100
     blowup: float = 1e8
+    coloured_residuals: bool = False
     rcond_warning: float = 1e-12
     auto_rcond: float = 1e-10
     start: str = "simulation"
@@ -59,3 +76,164 @@ class EstimateDefaults:
 
 #: The defaults every entry point uses.
 DEFAULTS = EstimateDefaults()
+
+
+@dataclass(frozen=True)
+class Stopping:
+    """Stopping and divergence rules.
+
+    Attributes
+    ----------
+    rule : {"parameters", "cost"}
+        ``"parameters"`` (the paper's): max relative change of the estimated
+        parameters over an iteration ``<= tol``. ``"cost"``: relative change
+        of the linear solution's ``J/N`` over an iteration ``<= cost_tol``.
+    tol, cost_tol : float
+    max_steps : int
+        Most linear least-squares solves.
+    blowup : float
+        Diverged when ``J/N`` of a step exceeds ``blowup`` times the initial one.
+    bounds : dict of str to (float, float)
+        Diverged when an estimated parameter leaves its bounds.
+    """
+
+    rule: str = DEFAULTS.stop
+    tol: float = DEFAULTS.tol
+    cost_tol: float = DEFAULTS.cost_tol
+    max_steps: int = DEFAULTS.max_steps
+    blowup: float = DEFAULTS.blowup
+    bounds: dict[str, tuple[float, float]] | None = None
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """What to compute besides the estimate.
+
+    Attributes
+    ----------
+    ml : bool
+        Maximum-likelihood weighting, ``Q = R^-1`` renewed every iteration.
+    coloured : bool
+        Correct the Cramer-Rao bounds for coloured residuals.
+    rcond_warning : float
+        Warn when the Rcond of the scaled V falls below this.
+    auto_x0 : float or None
+        ``estimate_x0="auto"``: least Rcond of the scaled V allowed.
+    """
+
+    ml: bool = False
+    coloured: bool = False
+    rcond_warning: float = DEFAULTS.rcond_warning
+    auto_x0: float | None = None
+
+
+@dataclass(frozen=True)
+class EstimateOptions:
+    """The keyword arguments of :func:`lftid.estimate`, checked (see its docstring).
+
+    Built by :func:`lftid.estimate` from its keywords; the defaults are those
+    of :data:`DEFAULTS`. ``damping=True`` and ``levenberg_marquardt=True``
+    become :class:`Backtracking` and :class:`LevenbergMarquardt` with their
+    defaults, ``segments=n`` a :class:`Segments` of ``n``; ``False`` is
+    ``None``. The checks that need the model (names, bounds against the
+    guesses, weights against the outputs) are made where the problem is
+    built.
+
+    Raises
+    ------
+    ValueError, TypeError
+        An option out of its range or of the wrong kind.
+    """
+
+    free: Sequence[str] | None = None
+    x0: Any = None
+    estimate_x0: Any = DEFAULTS.estimate_x0
+    method: Any = DEFAULTS.method
+    weights: Any = None
+    refine: int = DEFAULTS.refine
+    max_step: float | None = DEFAULTS.max_step
+    tol: float = DEFAULTS.tol
+    stop: str = DEFAULTS.stop
+    cost_tol: float = DEFAULTS.cost_tol
+    max_steps: int = DEFAULTS.max_steps
+    bounds: Mapping[str, tuple[float, float]] | None = None
+    blowup: float = DEFAULTS.blowup
+    coloured_residuals: bool = DEFAULTS.coloured_residuals
+    rcond_warning: float = DEFAULTS.rcond_warning
+    auto_rcond: float = DEFAULTS.auto_rcond
+    damping: Backtracking | None = None
+    levenberg_marquardt: LevenbergMarquardt | None = None
+    segments: Segments | None = None
+    start: str | Blend = DEFAULTS.start
+    continuation: Continuation | None = None
+    callback: Callable[[Any], None] | None = field(default=None, compare=False)
+
+    def __post_init__(self):
+        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
+            raise ValueError(f"`max_steps` must be a positive integer, got {self.max_steps!r}.")
+        object.__setattr__(self, "max_steps", int(self.max_steps))
+        if self.continuation is not None and not isinstance(self.continuation, Continuation):
+            raise TypeError("`continuation` must be a Continuation.")
+        object.__setattr__(self, "segments", _segments(self.segments))
+        object.__setattr__(self, "damping", _aid(self.damping, Backtracking, "damping"))
+        object.__setattr__(self, "levenberg_marquardt",
+                           _aid(self.levenberg_marquardt, LevenbergMarquardt,
+                                "levenberg_marquardt"))
+
+    def check(self) -> None:
+        """The checks of the numbers, in the order :func:`lftid.estimate` has made them."""
+        for name, value in (("tol", self.tol), ("cost_tol", self.cost_tol),
+                            ("blowup", self.blowup)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"`{name}` must be a positive number, got {value!r}.")
+        if self.stop not in ("parameters", "cost"):
+            raise ValueError(f"`stop` must be 'parameters' or 'cost', got {self.stop!r}.")
+        if self.ml and self.weights != "ml":
+            raise ValueError(f"`weights` must be an array or 'ml', got {self.weights!r}.")
+        for name, value in (("rcond_warning", self.rcond_warning),
+                            ("auto_rcond", self.auto_rcond)):
+            if not (np.isfinite(value) and 0 < value < 1):
+                raise ValueError(f"`{name}` must be in (0, 1), got {value!r}.")
+
+    @property
+    def ml(self) -> bool:
+        """Maximum-likelihood weighting (``weights="ml"``)."""
+        return isinstance(self.weights, str)
+
+    @property
+    def auto_x0(self) -> bool:
+        """``estimate_x0="auto"``."""
+        return isinstance(self.estimate_x0, str) and self.estimate_x0 == "auto"
+
+    @property
+    def globalized(self) -> bool:
+        """Whether a merit test on the re-simulated cost judges the steps."""
+        return self.damping is not None or self.levenberg_marquardt is not None
+
+    def stopping(self, bounds: dict[str, tuple[float, float]] | None) -> Stopping:
+        """The engine's stopping rules, with the bounds checked against the model."""
+        return Stopping(rule=self.stop, tol=float(self.tol), cost_tol=float(self.cost_tol),
+                        max_steps=int(self.max_steps), blowup=float(self.blowup),
+                        bounds=bounds)
+
+    def analysis(self) -> Analysis:
+        """What the engine computes besides the estimate."""
+        return Analysis(ml=self.ml, coloured=bool(self.coloured_residuals),
+                        rcond_warning=float(self.rcond_warning),
+                        auto_x0=float(self.auto_rcond) if self.auto_x0 else None)
+
+
+def _aid(value: object, cls: type, name: str) -> object:
+    if value is True:
+        return cls()
+    if value is None or value is False:
+        return None
+    if not isinstance(value, cls):
+        raise TypeError(f"`{name}` must be a {cls.__name__} or True.")
+    return value
+
+
+def _segments(value: object) -> Segments | None:
+    if value is None or value is False:
+        return None
+    return value if isinstance(value, Segments) else Segments(count=int(value))

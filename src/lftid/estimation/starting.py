@@ -11,28 +11,84 @@ simulation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..models.base import Model
 from ..simulate import integrate_fixed
 from .globalization import Blend, observed_states
 
-__all__ = ["StartFailed", "starting_trajectories"]
+__all__ = ["Start", "StartFailed", "start_weight", "starting_trajectories"]
 
 
 class StartFailed(RuntimeError):
-    """The simulation at the guesses failed and nothing may stand in for it."""
+    """The simulation at the guesses failed and nothing may stand in for it.
+
+    Attributes
+    ----------
+    n_simulations : int
+        Simulations run before the failure.
+    """
+
+    def __init__(self, message: str, n_simulations: int = 0):
+        super().__init__(message)
+        self.n_simulations = n_simulations
 
 
-def starting_trajectories(problem, w: np.ndarray, start: object
-                          ) -> tuple[list[np.ndarray], str]:
-    """Set each record's first trajectory (``rp.x``).
+@dataclass(frozen=True)
+class Start:
+    """The first trajectory, as a result.
 
-    Returns
-    -------
-    fitted : list of ndarray
+    Attributes
+    ----------
+    x : list of ndarray, each (E_r, n)
+        Each record's trajectory at its evaluation points.
+    fitted : list of ndarray, each (N_r, r)
         Each record's model outputs at its samples along that trajectory.
     note : str
         What the start did besides simulating (empty if nothing).
+    n_simulations : int
+        Simulations run (one per record).
+    """
+
+    x: list[np.ndarray]
+    fitted: list[np.ndarray]
+    note: str
+    n_simulations: int
+
+
+def start_weight(start: object) -> float:
+    """The weight ``beta`` of the measurements in the first trajectory."""
+    if start == "simulation":
+        return 0.0
+    if start == "measured":
+        return 1.0
+    if isinstance(start, Blend):
+        return start.beta
+    raise ValueError(f"`start` must be 'simulation', 'measured' or a Blend, got {start!r}.")
+
+
+def starting_trajectories(model: Model, records: Sequence, w: np.ndarray,
+                          x0s: Sequence[np.ndarray], start: object,
+                          tolerant: bool = False) -> Start:
+    """Each record's first trajectory.
+
+    Parameters
+    ----------
+    model : Model
+    records : sequence of the engine's record problems (``record``, ``grid``,
+        ``ev``, ``y``, ``mask``)
+    w : ndarray, shape (nw,)
+        The guesses.
+    x0s : sequence of ndarray, each (n,)
+        Each record's initial state.
+    start : {"simulation", "measured"} or Blend
+    tolerant : bool
+        A diverging simulation may be replaced (multiple shooting: the
+        continuity rows mend the trajectory), as it always may with
+        ``start="measured"``.
 
     Raises
     ------
@@ -40,27 +96,18 @@ def starting_trajectories(problem, w: np.ndarray, start: object
         The simulation failed and neither measured states nor segment
         continuity can replace it.
     """
-    model = problem.model
-    if start == "simulation":
-        beta = 0.0
-    elif start == "measured":
-        beta = 1.0
-    elif isinstance(start, Blend):
-        beta = start.beta
-    else:
-        raise ValueError(f"`start` must be 'simulation', 'measured' or a Blend, got {start!r}.")
+    beta = start_weight(start)
     observed = observed_states(model, w, model.n_inputs) if beta > 0 else {}
     if beta > 0 and not observed:
         raise ValueError("`start` asks for measured states, but no output of the model is "
                          "one of its states.")
     note = ""
-    fitted = []
-    tolerant = beta == 1.0 or bool(problem.continuity)
-    for rp in problem.records:
-        x_nodes, x_mids, ok, msg = integrate_fixed(model, w, rp.x0, rp.grid, rp.ev)
-        problem.n_simulations += 1
+    xs, fitted = [], []
+    tolerant = beta == 1.0 or tolerant
+    for k, (rp, x0) in enumerate(zip(records, x0s, strict=True)):
+        x_nodes, x_mids, ok, msg = integrate_fixed(model, w, x0, rp.grid, rp.ev)
         if not ok and not tolerant:
-            raise StartFailed(f"record {rp.record.name!r}: {msg}")
+            raise StartFailed(f"record {rp.record.name!r}: {msg}", k + 1)
         if not ok:
             # The simulation diverged. A quasi-linearization iterate need not be
             # a simulation: hold the last finite state from the failure on.
@@ -73,7 +120,7 @@ def starting_trajectories(problem, w: np.ndarray, start: object
             y_obs = rp.y[rp.mask[:, i], i]
             meas = np.interp(rp.ev.t, t_obs, y_obs)
             x[:, j] = (1.0 - beta) * x[:, j] + beta * meas
-        rp.x = x
+        xs.append(x)
         s = rp.grid.sample_nodes
         with np.errstate(all="ignore"):
             fitted.append(model.output(rp.record.t, x[s], w, rp.ev.u[s]))
@@ -81,7 +128,7 @@ def starting_trajectories(problem, w: np.ndarray, start: object
         names = ", ".join(model.state_names[j] for j in observed.values())
         note = (note + "; " if note else "") + f"first trajectory of {names} from the " \
             f"measurements (weight {beta:g})"
-    return fitted, note
+    return Start(xs, fitted, note, len(xs))
 
 
 def _hold_last_finite(x_nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
