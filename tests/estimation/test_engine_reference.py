@@ -153,7 +153,18 @@ def systems():
     return out
 
 
-@pytest.mark.parametrize("key", sorted(FACTS))
+#: Run in the default suite: every case of the cubic damper and a few of the
+#: larger models; the rest with ``-m slow``.
+QUICK = {"hfb320|ql2|plain", "hfb320|kogan|damping+lm", "uav|ql2|plain",
+         "uav|ql2|segments", "uav|kogan|continuation"}
+
+
+def _marked(key: str):
+    quick = key.startswith("cubic") or key in QUICK
+    return pytest.param(key, marks=() if quick else pytest.mark.slow)
+
+
+@pytest.mark.parametrize("key", [_marked(k) for k in sorted(FACTS)])
 def test_the_engine_reproduces_the_recorded_iterates(systems, key):
     sname, method, aid = key.split("|")
     if systems[sname] is None:

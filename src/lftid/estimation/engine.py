@@ -23,177 +23,27 @@ units; ``det(R)`` is then the cost that matters and is reported.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..grid import EvaluationPoints, Grid
-from ..models.base import Model
 from ..models.lft import IllPosedLoopError
-from ..record import Record
 from ..simulate import integrate_fixed
 from ..status import Status
-from .aids import REJECTED, Aid, Bounds, Trial, Verdict
+from .aids import REJECTED, Trial, Verdict
 from .covariance import Uncertainty, cramer_rao, noise_covariance
 from .linearize import Trajectory, _Evaluator
 from .lstsq import SingularInformationError, StepSolution, solve_step
 from .options import Analysis, Stopping
-from .procedures import QL2, Procedure
-from .result import Estimate, StepRecord, x0_label
+from .procedures import QL2
+from .result import Estimate, StepRecord
 from .selection import choose_initial_states
 from .sensitivity import StepSensitivity, step_sensitivity
 from .starting import StartFailed, starting_trajectories
+from .state import IterationState, Problem, RecordProblem
 
 __all__ = ["Analysis", "IterationState", "Problem", "RecordProblem", "Stopping", "run"]
-
-
-@dataclass(frozen=True)
-class RecordProblem:
-    """One record's part of the problem.
-
-    Attributes
-    ----------
-    record : Record
-    grid, ev : Grid, EvaluationPoints
-        The integration grid and the points the trajectory is kept at (E of them).
-    sqrt_weight : ndarray, shape (N, r, r)
-        ``L_i`` with ``Q_i = L_i' L_i``, zero rows where missing.
-    x_free : ndarray of int
-        The estimated initial states.
-    y : ndarray, shape (N, r)
-        Measurements, 0 where missing.
-    mask : ndarray of bool, shape (N, r)
-        True where measured.
-    """
-
-    record: Record
-    grid: Grid
-    ev: EvaluationPoints
-    sqrt_weight: np.ndarray
-    x_free: np.ndarray
-    y: np.ndarray
-    mask: np.ndarray
-
-
-@dataclass(frozen=True)
-class Problem:
-    """What is estimated, from what, and how: fixed for an iteration.
-
-    Attributes
-    ----------
-    model, procedure : Model, Procedure
-    records : tuple of RecordProblem
-    w : ndarray, shape (nw,)
-        The guesses of all parameters.
-    x0 : tuple of ndarray, each (n,)
-        Each record's initial-state guess.
-    w_free : ndarray of int
-        The estimated parameters.
-    stopping, analysis : Stopping, Analysis
-    aids : tuple of Aid
-        The step aids (:func:`.aids.step_aids`); empty: every step whole.
-    callback : callable, optional
-        Called with each :class:`StepRecord`.
-    continuity : tuple of (int, int, ndarray (n,))
-        Multiple shooting: (segment, next segment, row weights).
-    penalty, penalty_growth : float
-        Weight of the continuity rows and its growth per iteration.
-    """
-
-    model: Model
-    procedure: Procedure
-    records: tuple[RecordProblem, ...]
-    w: np.ndarray
-    x0: tuple[np.ndarray, ...]
-    w_free: np.ndarray
-    stopping: Stopping
-    analysis: Analysis
-    aids: tuple[Aid, ...] = ()
-    callback: Callable[[StepRecord], None] | None = None
-    continuity: tuple[tuple[int, int, np.ndarray], ...] = ()
-    penalty: float = 1.0
-    penalty_growth: float = 1.0
-
-    @property
-    def n_samples(self) -> int:
-        return sum(rp.record.n_samples for rp in self.records)
-
-    @property
-    def bounds(self) -> Bounds:
-        return Bounds(tuple(self.model.parameter_names), self.stopping.bounds)
-
-    def column_offsets(self) -> np.ndarray:
-        """Where each record's initial-state columns start among the unknowns.
-
-        The unknowns are the shared parameters (``offsets[0]`` of them), then
-        the estimated initial states of record r in
-        ``offsets[r]:offsets[r + 1]``.
-        """
-        return np.cumsum([self.w_free.size] + [rp.x_free.size for rp in self.records])
-
-    def embed(self, r: int, Y: np.ndarray) -> np.ndarray:
-        """Record r's columns ``[parameters, its states]`` placed among all unknowns."""
-        off = self.column_offsets()
-        cw = self.w_free.size
-        full = np.zeros((*Y.shape[:-1], int(off[-1])))
-        full[..., :cw] = Y[..., :cw]
-        full[..., off[r]:off[r + 1]] = Y[..., cw:]
-        return full
-
-    def labels(self) -> list[str]:
-        names = [self.model.parameter_names[i] for i in self.w_free]
-        for r, rp in enumerate(self.records):
-            names += [x0_label(r, self.model.state_names[i]) for i in rp.x_free]
-        return names
-
-
-@dataclass(frozen=True)
-class IterationState:
-    """Where the iteration stands: replaced, never changed, by every iteration.
-
-    Attributes
-    ----------
-    problem : Problem
-        As renewed by the iteration (weights, penalty, chosen states).
-    w, x0, x :
-        The iterate: parameters, each record's initial state and trajectory.
-    lam : float
-        The Levenberg-Marquardt ``lambda`` of the next solve.
-    merit : float
-        Re-simulated cost at the iterate (``inf`` without step aids).
-    cost_prev : float
-        ``J/N`` of the linear solution of the last iteration (the cost rule).
-    n_steps, n_iterations, n_damped, n_rejected, n_simulations : int
-    warned : bool
-        Whether the low-Rcond warning was given.
-    history, warnings : tuple
-    status : Status or None
-        Set when the iteration ends, with its ``message``.
-    cost_initial, blowup_ref, t_start : float
-        ``J/N`` at the start, the reference of the blow-up test, the start time.
-    """
-
-    problem: Problem
-    w: np.ndarray
-    x0: tuple[np.ndarray, ...]
-    x: tuple[np.ndarray, ...]
-    lam: float = 0.0
-    merit: float = np.inf
-    cost_prev: float = np.inf
-    n_steps: int = 0
-    n_iterations: int = 0
-    n_damped: int = 0
-    n_rejected: int = 0
-    n_simulations: int = 0
-    warned: bool = False
-    history: tuple[StepRecord, ...] = ()
-    warnings: tuple[str, ...] = ()
-    status: Status | None = None
-    message: str = ""
-    cost_initial: float = np.nan
-    blowup_ref: float = np.inf
-    t_start: float = field(default_factory=time.perf_counter)
 
 
 class _Stop(Exception):
