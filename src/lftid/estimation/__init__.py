@@ -13,7 +13,7 @@ from .procedures import (
     Term,
     get_procedure,
 )
-from .result import Estimate, StepRecord
+from .result import Estimate, Flag, StepRecord
 
 __all__ = [
     "KOGAN",
@@ -23,6 +23,7 @@ __all__ = [
     "TANGENT_HYPERBOLAS",
     "TRAPEZOIDAL",
     "Estimate",
+    "Flag",
     "Procedure",
     "SingularInformationError",
     "StepRecord",

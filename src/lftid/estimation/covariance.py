@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .result import Flag
+
 __all__ = ["Uncertainty", "cramer_rao", "noise_covariance"]
 
 
@@ -42,7 +44,7 @@ class Uncertainty:
         Estimated measurement-noise covariance ``R`` (diagonal).
     coloured : bool
         Whether the coloured-residual correction was applied.
-    flags : list of str
+    flags : list of Flag
         Warnings: large relative standard errors and high correlations.
     """
 
@@ -53,7 +55,7 @@ class Uncertainty:
     correlation: np.ndarray
     noise_covariance: np.ndarray
     coloured: bool
-    flags: list[str]
+    flags: list[Flag]
 
 
 def noise_covariance(residuals: Sequence[np.ndarray], masks: Sequence[np.ndarray]) -> np.ndarray:
@@ -124,12 +126,10 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     flags = []
     for i, lab in enumerate(labels):
         if abs(values[i]) > 0 and se[i] > relative_threshold * abs(values[i]):
-            flags.append(f"{lab}: standard error {se[i]:.3g} is "
-                         f"{100 * se[i] / abs(values[i]):.0f}% of the estimate {values[i]:.4g}")
+            flags.append(Flag.relative_error(lab, se[i], values[i]))
     for i in range(c):
         for j in range(i + 1, c):
             if abs(corr[i, j]) > correlation_threshold:
-                flags.append(f"{labels[i]} and {labels[j]} are correlated "
-                             f"({corr[i, j]:+.3f}); the data hardly tell them apart")
+                flags.append(Flag.correlation(labels[i], labels[j], corr[i, j]))
     return Uncertainty(list(labels), np.asarray(values, dtype=float), P, se, corr, R, coloured,
                        flags)

@@ -9,9 +9,70 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA_VERSION", "Estimate", "StepRecord", "jsonable", "x0_label"]
+__all__ = ["SCHEMA_VERSION", "Estimate", "Flag", "StepRecord", "jsonable", "x0_label"]
 
 SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A poorly determined component (or pair) of the estimate.
+
+    Attributes
+    ----------
+    kind : str
+        ``"relative_error"`` (a standard error above a fraction of the
+        estimate), ``"correlation"`` (a pair with ``|correlation|`` above the
+        threshold) or ``"text"`` (a flag read from a result written before
+        flags had a structure: only its text is known).
+    components : tuple of str
+        The labels it concerns (one, or the correlated pair).
+    values : tuple of float
+        Its numbers: ``(standard error, estimate)`` for ``"relative_error"``,
+        ``(correlation,)`` for ``"correlation"``.
+    text : str
+        The flag in words.
+
+    Notes
+    -----
+    ``str(flag)`` is its text and ``"a and b" in flag`` searches the text,
+    so code written when flags were strings keeps working.
+    """
+
+    kind: str
+    components: tuple[str, ...]
+    values: tuple[float, ...]
+    text: str
+
+    def __str__(self) -> str:
+        return self.text
+
+    def __contains__(self, part: str) -> bool:
+        return part in self.text
+
+    @classmethod
+    def relative_error(cls, label: str, se: float, value: float) -> Flag:
+        return cls("relative_error", (label,), (float(se), float(value)),
+                   f"{label}: standard error {se:.3g} is {100 * se / abs(value):.0f}% of the "
+                   f"estimate {value:.4g}")
+
+    @classmethod
+    def correlation(cls, first: str, second: str, rho: float) -> Flag:
+        return cls("correlation", (first, second), (float(rho),),
+                   f"{first} and {second} are correlated ({rho:+.3f}); the data hardly tell "
+                   "them apart")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "components": list(self.components),
+                "values": list(self.values), "text": self.text}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | str) -> Flag:
+        """A flag from :meth:`to_dict`, or a text-only one from a plain string."""
+        if isinstance(d, str):
+            return cls("text", (), (), d)
+        return cls(str(d["kind"]), tuple(d["components"]), tuple(float(v) for v in d["values"]),
+                   str(d["text"]))
 
 
 @dataclass(frozen=True)
@@ -71,9 +132,10 @@ class Estimate:
         The estimated initial states of each record.
     converged : bool
         Whether the stopping rule was met.
-    status : str
-        ``"converged"``, ``"max_steps"``, ``"diverged"``, ``"singular"`` or
-        ``"failed"``.
+    status : Status
+        ``"converged"``, ``"max_steps"``, ``"diverged"``, ``"stalled"``,
+        ``"singular"`` or ``"failed"`` (a :class:`lftid.status.Status`, equal
+        to those strings).
     message : str
         Why the iteration stopped, in words.
     method : str
@@ -108,9 +170,9 @@ class Estimate:
         Measurement-noise covariance ``R`` estimated from the residuals (diagonal).
     det_r : float
         ``det(R)`` at the estimate with maximum-likelihood weighting, else NaN.
-    flags : list of str
+    flags : list of Flag
         Poorly determined parameters: large relative standard errors and
-        ``|correlation| > 0.95``.
+        ``|correlation| > 0.95``, each with the components it concerns.
     warnings : list of str
         Other things to know (low Rcond of V, the automatic choice of states).
     n_simulations : int
@@ -143,7 +205,7 @@ class Estimate:
     correlation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     noise_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     det_r: float = float("nan")
-    flags: list[str] = field(default_factory=list)
+    flags: list[Flag] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     n_simulations: int = 0
 
@@ -163,7 +225,7 @@ class Estimate:
                  + (f", det(R) {self.det_r:.6g}" if np.isfinite(self.det_r) else ""),
                  f"  {'parameter':<16}{'guess':>15}{'estimate':>16}{'std. error':>12}"
                  f"{'rel.':>8}"]
-        flagged = " ".join(self.flags)
+        flagged = {c for f in self.flags for c in f.components}
 
         def row(label: str, guess: str, value: float) -> str:
             se = self.standard_errors.get(label, float("nan"))
@@ -222,7 +284,9 @@ class Estimate:
             "correlation": np.asarray(self.correlation).tolist(),
             "noise_covariance": np.asarray(self.noise_covariance).tolist(),
             "det_r": float(self.det_r),
-            "flags": list(self.flags),
+            # the text, as every reader of result.json has known it; the structure beside
+            "flags": [str(f) for f in self.flags],
+            "flag_details": [f.to_dict() for f in self.flags],
             "warnings": list(self.warnings),
             "n_simulations": int(self.n_simulations),
         }
@@ -255,7 +319,7 @@ class Estimate:
             standard_errors=dict(d["standard_errors"]),
             correlation=_matrix(d["correlation"], len(d["labels"])),
             noise_covariance=_matrix(d["noise_covariance"], len(d["output_names"])),
-            det_r=float(d["det_r"]), flags=list(d["flags"]), warnings=list(d["warnings"]),
+            det_r=float(d["det_r"]), flags=_flags(d), warnings=list(d["warnings"]),
             n_simulations=int(d.get("n_simulations", 0)))
 
     @classmethod
@@ -266,6 +330,17 @@ class Estimate:
 def x0_label(record: int, state: str) -> str:
     """Label of an estimated initial state: ``x0[record].state``."""
     return f"x0[{record}].{state}"
+
+
+def _flags(d: Mapping[str, Any]) -> list[Flag]:
+    """The flags of a stored estimate; text-only ones from a file written before their
+    structure (or one whose details do not match its texts)."""
+    details = d.get("flag_details")
+    texts = list(d.get("flags", []))
+    if isinstance(details, list) and [x.get("text") for x in details
+                                      if isinstance(x, Mapping)] == texts:
+        return [Flag.from_dict(x) for x in details]
+    return [Flag.from_dict(t) for t in texts]
 
 
 def _matrix(rows: list, n: int) -> np.ndarray:
