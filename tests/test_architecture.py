@@ -103,8 +103,8 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
     "size": {"config.py", "models/nonlinear.py"},
-    "functions": {"config.py", "estimation/engine.py", "io/data.py", "models/statespace.py"},
-    "imports": {"config.py", "estimation/estimate.py"},
+    "functions": {"config.py", "io/data.py", "models/statespace.py"},
+    "imports": {"config.py"},
     "layers": set(),
 }
 
