@@ -15,7 +15,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from lftid.estimation.linearize import LinearModel, _Evaluator
+from lftid.estimation.linearize import Evaluator, LinearModel
 from lftid.estimation.procedures import QL2
 from lftid.estimation.propagate import Propagation
 from lftid.grid import hermite_midpoints
@@ -23,7 +23,7 @@ from lftid.grid import hermite_midpoints
 
 def linearize(model, procedure, t, u, ref, increment, evaluator=None):
     """Dense linear model of a step (the original code)."""
-    ev = evaluator or _Evaluator(model, t, u, ref)
+    ev = evaluator or Evaluator(model, t, u, ref)
     terms = QL2.terms if increment is None else procedure.terms
     base = ev.at(0.0, 0.0, None, order=1)
     f0, h0 = np.zeros_like(base.f), np.zeros_like(base.h)

@@ -31,6 +31,7 @@ from lftid.estimation.linearize import Trajectory
 from lftid.estimation.procedures import get_procedure
 from lftid.estimation.sensitivity import step_sensitivity
 from lftid.grid import Grid, compiled_available, use_compiled
+from lftid.simulate import integrate_fixed
 
 DATA = Path(__file__).resolve().parent / "data"
 TOL = 1e-10
@@ -60,31 +61,23 @@ def case(name: str) -> tuple:
     return uav.lft, uav.true_parameters, None, rec, np.array([0, 5]), False
 
 
-def _simulate(model, params, x0, rec, integrator):
-    try:
-        return simulate(model, params, x0, rec, integrator=integrator)
-    except TypeError:  # the code before the rename of `method`
-        return simulate(model, params, x0, rec, method=integrator)
-
-
 def compute(name: str) -> dict[str, np.ndarray]:
     """The arrays to freeze for one case."""
     model, params, x0, rec, x_columns, adaptive = case(name)
     out = {}
-    sim = _simulate(model, params, x0, rec, "RK4")
+    sim = simulate(model, params, x0, rec, integrator="RK4")
     assert sim.success, sim.message
     out["rk4_x"], out["rk4_y"] = sim.x, sim.y
     if sim.p is not None:
         out["rk4_p"], out["rk4_q"] = sim.p, sim.q
     if adaptive:
-        ad = _simulate(model, params, x0, rec, "DOP853")
+        ad = simulate(model, params, x0, rec, integrator="DOP853")
         out["dop853_x"], out["dop853_y"] = ad.x, ad.y
     # One classic and one tangent-hyperbolas step about the RK4 trajectory.
     grid = Grid.from_samples(rec.t, refine=4)
     ev = grid.evaluation_points(rec)
     w = model.parameter_vector(params)
     x0v = model.state_vector(x0)
-    from lftid.simulate import integrate_fixed
     xn, xm, ok, msg = integrate_fixed(model, w, x0v, grid, ev)
     assert ok, msg
     ref = Trajectory(ev.states(xn, xm), w)

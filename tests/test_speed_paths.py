@@ -7,12 +7,11 @@ at the same numbers whichever runs.
 """
 
 import importlib
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from benchmarks import _reference as _REF
 from lftid import (
     CoulombViscous,
     Cubic,
@@ -35,10 +34,12 @@ from lftid.cases.cubic_damper import (
     cubic_damper_record,
 )
 from lftid.grid import Grid, compiled_available, use_compiled
+from lftid.models import elements as elements_mod
+from lftid.numerics import rk4 as rk4_mod
 from lftid.simulate import integrate_fixed
 
-grid_mod = importlib.import_module("lftid.grid")
-sim_mod = importlib.import_module("lftid.simulate")  # `lftid.simulate` is also the function
+grid_mod = importlib.import_module("lftid.numerics.compiled")  # the switch behind lftid.grid
+ss_mod = importlib.import_module("lftid.models.statespace")
 
 MODES = [pytest.param(True, id="numba", marks=pytest.mark.skipif(
     not compiled_available(), reason="numba is not installed")),
@@ -48,10 +49,6 @@ TOL = 1e-12
 
 # The original one-point-per-call RK4, kept once in benchmarks/_reference.py (the
 # "before" of the benchmarks), is the reference of these tests.
-_spec = importlib.util.spec_from_file_location(
-    "lftid_reference", Path(__file__).resolve().parents[1] / "benchmarks" / "_reference.py")
-_REF = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_REF)
 
 
 def ref_integrate(model, w, x0, grid, ev):
@@ -182,12 +179,12 @@ def test_a_custom_rhs_is_honoured():
 def test_scalar_element_code_equals_the_element(name, element, be, compiled):
     be = np.asarray(be, dtype=float)
     p = np.concatenate([np.linspace(-3.0, 3.0, 61), [0.0, 1e-9, -1e-9, 0.1, -0.1, 40.0, -40.0]])
-    par = np.asarray(sim_mod._element_constants(element, be), dtype=float)
-    code = sim_mod._ELEMENT_CODES[type(element)]
-    fn = sim_mod._element_value
+    code, par = element.scalar_form(be)
+    par = np.asarray(par, dtype=float)
+    fn = elements_mod.scalar_value
     if compiled:
-        sim_mod._kernels()
-        fn = sim_mod._element_value
+        rk4_mod.kernels()
+        fn = elements_mod.scalar_value
     else:
         fn = getattr(fn, "py_func", fn)
     got = np.array([fn(code, float(v), par) for v in p])
@@ -199,8 +196,8 @@ def test_elements_without_scalar_code_use_the_element_itself():
     class MyCubic(Cubic):
         pass
 
-    assert sim_mod._element_constants(MyCubic("be"), np.array([1.0])) is None
-    assert sim_mod._element_constants(SmoothSaturation(), np.array([0.0, 1.0])) is None
+    assert MyCubic("be").scalar_form(np.array([1.0])) is None
+    assert SmoothSaturation().scalar_form(np.array([0.0, 1.0])) is None
 
 
 @pytest.mark.parametrize("method", ["ql2", "kogan", "tangent-hyperbolas"])
@@ -259,7 +256,7 @@ def test_simulate_rk4_uses_the_fast_path_and_agrees_with_the_adaptive_one():
     model = cubic_damper()
     rec = cubic_damper_record(n_samples=101)
     from lftid import simulate
-    fixed = simulate(model, CUBIC_DAMPER_GUESS, CUBIC_DAMPER_X0, rec, method="RK4", refine=8)
+    fixed = simulate(model, CUBIC_DAMPER_GUESS, CUBIC_DAMPER_X0, rec, integrator="RK4", refine=8)
     adaptive = simulate(model, CUBIC_DAMPER_GUESS, CUBIC_DAMPER_X0, rec)
     np.testing.assert_allclose(fixed.y, adaptive.y, atol=1e-7)
 
@@ -295,23 +292,21 @@ def test_state_space_functions_without_a_math_form_fall_back_to_numpy(monkeypatc
                 return [1.0]
         return fn
 
-    monkeypatch.setattr(sim_mod.sympy, "lambdify", fake)
+    monkeypatch.setattr(ss_mod.sympy, "lambdify", fake)
     (xn, xm, ok, msg), (rn, rm, _) = run_both(model, [], [0.5], record(), False)
     assert ok, msg
     assert_close(xn, rn)
     assert_close(xm, rm)
-    assert sim_mod._SCALAR_RHS[model] is None
+    assert model.float_rhs() is None
 
 
 def test_a_numba_that_does_not_load_falls_back_to_numpy_with_a_warning(monkeypatch):
     import sys
 
-    prop_mod = importlib.import_module("lftid.estimation.propagate")
     monkeypatch.setitem(sys.modules, "numba", None)  # `import numba` raises ImportError
     monkeypatch.setattr(grid_mod, "_NUMBA_FOUND", True)
     monkeypatch.setitem(grid_mod._compiled, "on", True)
-    monkeypatch.setattr(sim_mod, "_COMPILED", {})
-    monkeypatch.setattr(prop_mod, "_COMPILED", {})
+    monkeypatch.setattr(rk4_mod, "_COMPILED", {})  # the one cache of the compiled loops
     model = oscillator(Cubic("be"))
     with pytest.warns(UserWarning, match="does not load"):
         (xn, xm, ok, msg), (rn, rm, _) = run_both(model, [0.5], [0.8, 0.0], record(), True)

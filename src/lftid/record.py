@@ -129,6 +129,11 @@ class Record:
     # -- properties -------------------------------------------------------------
 
     @property
+    def input_function(self) -> Callable | None:
+        """The callable ``u(t)`` the record was given, or None for sampled inputs."""
+        return self._u_fun
+
+    @property
     def n_samples(self) -> int:
         return self.t.size
 
@@ -175,7 +180,7 @@ class Record:
 
     def with_outputs(self, y: object, outputs: Sequence[str] | None = None) -> Record:
         """A copy of this record with the given measured outputs."""
-        return Record(self.t, self._u_fun if self._u_fun is not None else self.u, y,
+        return Record(self.t, self.u if self._u_fun is None else self._u_fun, y,
                       inputs=self.input_names, outputs=outputs or self.output_names or None,
                       interpolation=self.interpolation, units=self.units, name=self.name,
                       missing="drop")

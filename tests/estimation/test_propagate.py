@@ -7,26 +7,25 @@ afterwards. The package's paths (the LFT's low-rank ``Mx``, the compiled
 loop, the chunked numpy loop) must give the same numbers to round-off.
 """
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 from conftest import make_system
 
+from benchmarks import _reference as _REF
 from lftid import Cubic, Elementwise, LFTModel, Record, SmoothSaturation, SymbolicMatrix
 from lftid.cases.cubic_damper import cubic_damper, cubic_damper_record
 from lftid.estimation import propagate as prop_mod
 from lftid.estimation.linearize import (
+    Evaluator,
     LinearModel,
     LowRankJacobian,
     Trajectory,
-    _Evaluator,
     linearize,
 )
 from lftid.estimation.procedures import PROCEDURES, QL2, get_procedure
 from lftid.estimation.propagate import propagate
 from lftid.grid import Grid, compiled_available, use_compiled
+from lftid.numerics import rk4 as rk4_mod
 from lftid.simulate import integrate_fixed
 
 MODES = [pytest.param(True, id="numba", marks=pytest.mark.skipif(
@@ -40,10 +39,6 @@ TOL = 1e-12
 
 # The original dense implementation, kept once in benchmarks/_reference.py (the
 # "before" of the benchmarks), is the reference of these tests.
-_REF_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "_reference.py"
-_spec = importlib.util.spec_from_file_location("lftid_reference", _REF_PATH)
-_REF = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_REF)
 
 
 def ref_linearize(model, procedure, t, u, ref, increment):
@@ -164,9 +159,9 @@ def test_the_evaluator_caches_the_low_rank_parts_across_the_steps_of_an_iteratio
     _grid, ev, traj = setup(model, np.array([3.0, 0.8]), np.array([0.5, 0.0]),
                            cubic_damper_record(n_samples=21))
     calls = []
-    original = model._jacobian_parts
-    monkeypatch.setattr(model, "_jacobian_parts", lambda *a: calls.append(1) or original(*a))
-    evaluator = _Evaluator(model, ev.t, ev.u, traj)
+    original = model.jacobian_parts
+    monkeypatch.setattr(model, "jacobian_parts", lambda *a: calls.append(1) or original(*a))
+    evaluator = Evaluator(model, ev.t, ev.u, traj)
     linearize(model, QL2, ev.t, ev.u, traj, None, evaluator)
     linearize(model, get_procedure("kogan"), ev.t, ev.u, traj, increment_for(traj), evaluator)
     assert len(calls) == 2  # z_k once for both steps, and the Kogan midpoint
@@ -258,14 +253,17 @@ def test_the_compiled_kernel_source_is_right_when_run_as_python(zoh):
     S = grid.n_steps
     nodes, mids = np.empty((S + 1, n, c)), np.empty((S, n, c))
     g0 = lin.f0 - lin.Mx.matvec(traj.x)
-    kernel = getattr(prop_mod._rk4_linear_kernel, "py_func", prop_mod._rk4_linear_kernel)
-    helper = prop_mod._lin_deriv
+    G = np.concatenate([g0[:, :, None], lin.Mw[:, :, wc]], axis=2)
+    kernel = getattr(rk4_mod.rk4_linear_kernel, "py_func", rk4_mod.rk4_linear_kernel)
+    helpers = {k: getattr(rk4_mod, k) for k in ("_axpy", "_update", "_lin_deriv")}
     try:
-        prop_mod._lin_deriv = getattr(helper, "py_func", helper)
-        kernel(np.zeros((0, n, n)), lin.Mx.const, lin.Mx.left, lin.Mx.right, g0, lin.Mw, wc,
-               Y0, ev.start, ev.mid, ev.end, grid.h, nodes, mids)
+        for k, fn in helpers.items():
+            setattr(rk4_mod, k, getattr(fn, "py_func", fn))
+        kernel(np.zeros((0, n, n)), lin.Mx.const, lin.Mx.left, lin.Mx.right, G, Y0, ev.start,
+               ev.mid, ev.end, grid.h, nodes, mids)
     finally:
-        prop_mod._lin_deriv = helper
+        for k, fn in helpers.items():
+            setattr(rk4_mod, k, fn)
     ref_nodes, ref_mids = ref_propagate(ref_linearize(model, QL2, ev.t, ev.u, traj, None), ev,
                                         grid, traj.x, x0, wc, xc)
     assert_close(nodes, ref_nodes)

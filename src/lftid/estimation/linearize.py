@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..models.base import Model, ModelEvaluation
-from ..models.lft import LFTModel, _JacobianParts
+from ..models.lft import JacobianParts, LFTModel
 from .procedures import QL2, Procedure, Term
 
-__all__ = ["LinearModel", "LowRankJacobian", "Trajectory", "linearize"]
+__all__ = ["Evaluator", "LinearModel", "LowRankJacobian", "Trajectory", "linearize"]
 
 
 @dataclass(frozen=True)
@@ -117,18 +117,27 @@ class LinearModel:
     Hw: np.ndarray
 
 
-class _Evaluator:
+class Evaluator:
     """Model evaluations about one iterate, cached by where they are taken.
 
     For an LFT model the cache holds the low-rank parts of the Jacobians
-    (:meth:`parts`), so that it never holds (E, n, n) arrays either.
+    (:meth:`parts`), so that it never holds (E, n, n) arrays either. One
+    evaluator serves the steps of one iteration (see :func:`linearize`).
+
+    Parameters
+    ----------
+    model : Model
+    t, u : ndarray, shapes (E,), (E, m)
+        Evaluation points and their inputs.
+    ref : Trajectory
+        The iterate ``z_k``.
     """
 
     def __init__(self, model: Model, t: np.ndarray, u: np.ndarray, ref: Trajectory):
         self.model, self.t, self.u, self.ref = model, t, u, ref
         self.structured = isinstance(model, LFTModel)
         self._cache: dict[tuple[float, float], ModelEvaluation] = {}
-        self._parts: dict[tuple[float, float], _JacobianParts] = {}
+        self._parts: dict[tuple[float, float], JacobianParts] = {}
 
     def _point(self, g_x: float, g_w: float, D: Trajectory | None
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +146,7 @@ class _Evaluator:
         return x, w
 
     def at(self, g_x: float, g_w: float, D: Trajectory | None, order: int) -> ModelEvaluation:
+        """``model.evaluate`` at ``x_k + g_x D.x``, ``w_k + g_w D.w`` (cached)."""
         key = (g_x, g_w)
         ev = self._cache.get(key)
         if ev is None or (order >= 1 and ev.fx is None):
@@ -145,20 +155,24 @@ class _Evaluator:
             self._cache[key] = ev
         return ev
 
-    def parts(self, g_x: float, g_w: float, D: Trajectory | None) -> _JacobianParts:
+    def parts(self, g_x: float, g_w: float, D: Trajectory | None) -> JacobianParts:
         """The LFT's low-rank Jacobian parts at ``z_k + g D``."""
         key = (g_x, g_w)
         pt = self._parts.get(key)
         if pt is None:
             x, w = self._point(g_x, g_w, D)
-            pt = self.model._jacobian_parts(self.t, x, w, self.u)
+            pt = self.model.jacobian_parts(self.t, x, w, self.u)
             self._parts[key] = pt
         return pt
 
 
+#: Deprecated private name of :class:`Evaluator`, kept while other modules move over.
+_Evaluator = Evaluator
+
+
 def linearize(model: Model, procedure: Procedure, t: np.ndarray, u: np.ndarray,
               ref: Trajectory, increment: Trajectory | None,
-              evaluator: _Evaluator | None = None) -> LinearModel:
+              evaluator: Evaluator | None = None) -> LinearModel:
     """Linear model of a step about ``ref``.
 
     Parameters
@@ -177,7 +191,7 @@ def linearize(model: Model, procedure: Procedure, t: np.ndarray, u: np.ndarray,
         Reuse evaluations about the same ``ref`` across the steps of one
         iteration (step 1's ``phi'(z_k)`` serves later steps at ``g = 0``).
     """
-    ev = evaluator or _Evaluator(model, t, u, ref)
+    ev = evaluator or Evaluator(model, t, u, ref)
     terms: tuple[Term, ...] = QL2.terms if increment is None else procedure.terms
     if ev.structured:
         return _linearize_lft(model, terms, t, u, ref, increment, ev)
@@ -225,7 +239,7 @@ def _pad_theta(Kth: np.ndarray, nw: int) -> np.ndarray:
 
 def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: np.ndarray,
                    ref: Trajectory, increment: Trajectory | None,
-                   ev: _Evaluator) -> LinearModel:
+                   ev: Evaluator) -> LinearModel:
     """:func:`linearize` for an LFT model, with ``Mx`` as a :class:`LowRankJacobian`.
 
     Every term of eq. (31) contributes a constant matrix and low-rank
@@ -264,7 +278,7 @@ def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: n
         else:
             x = ref.x if term.at == 0.0 else ref.x + term.at * increment.x
             w = ref.w if term.at == 0.0 else ref.w + term.at * increment.w
-            d = model._jacobian_derivative_parts(t, x, w, u, increment.x, increment.w)
+            d = model.jacobian_derivative_parts(t, x, w, u, increment.x, increment.w)
             c = 0.5 * a  # 1/j! with j = 2, one factor frozen at D (eq. 33)
             qx, dqx = d.qz[:, :, :n], d.dqz[:, :, :n]
             qw, dqw = d.qz[:, :, n:], d.dqz[:, :, n:]

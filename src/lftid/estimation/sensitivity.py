@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..grid import EvaluationPoints, Grid
 from ..models.base import Model
-from .linearize import LinearModel, Trajectory, _Evaluator, linearize
+from ..numerics.grid import EvaluationPoints, Grid
+from .linearize import Evaluator, LinearModel, Trajectory, linearize
 from .procedures import QL2, Procedure
 from .propagate import Propagation, propagate
 
@@ -46,7 +46,7 @@ class StepSensitivity:
 def step_sensitivity(model: Model, procedure: Procedure, grid: Grid, ev: EvaluationPoints,
                      ref: Trajectory, x0: np.ndarray, w_columns: np.ndarray,
                      x_columns: np.ndarray, increment: Trajectory | None = None,
-                     evaluator: _Evaluator | None = None) -> StepSensitivity:
+                     evaluator: Evaluator | None = None) -> StepSensitivity:
     """Linearise about ``ref``, propagate, and evaluate at the sample times.
 
     Parameters

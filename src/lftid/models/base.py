@@ -15,14 +15,14 @@ so every estimation method works on both.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..names import default_names
 
-__all__ = ["JacobianDerivative", "Model", "ModelEvaluation", "default_names"]
+__all__ = ["ExplicitLoop", "JacobianDerivative", "Model", "ModelEvaluation", "default_names"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,35 @@ class JacobianDerivative:
     dhw: np.ndarray
 
 
+@dataclass(frozen=True)
+class ExplicitLoop:
+    """A model as ``x' = A x + B1 u + B2 q``, ``q = f(C2 x + D21 u)`` at fixed parameters.
+
+    What :meth:`Model.explicit_loop` returns: the fixed-grid integrator then
+    costs one product with ``A`` and the loop per stage.
+
+    Attributes
+    ----------
+    A, B1, B2, C2, D21 : ndarray, shapes (n, n), (n, m), (n, nq), (np, n), (np, m)
+        The matrices at the parameters (C-contiguous floats).
+    q_of : callable
+        ``q = f(p)`` at one point, (np,) to (nq,).
+    scalar_forms : list of (int, list of float), or None
+        Each channel's scalar formula ``(code, c)``
+        (:meth:`lftid.models.elements.ScalarElement.scalar_form`), so that
+        ``q_i = scalar_value(code_i, p_i, c_i)``; None where some channel has
+        none (then :attr:`q_of` serves).
+    """
+
+    A: np.ndarray
+    B1: np.ndarray
+    B2: np.ndarray
+    C2: np.ndarray
+    D21: np.ndarray
+    q_of: Callable[[np.ndarray], np.ndarray]
+    scalar_forms: list[tuple[int, list[float]]] | None
+
+
 class Model(ABC):
     """Base class and contract of a model.
 
@@ -72,7 +101,41 @@ class Model(ABC):
     both vectorised over `N` time points, and the name tuples. Derivatives
     must be exact (analytic or symbolic), never finite differences: the
     estimator's orders of convergence depend on it.
+
+    Optional abilities, which the fixed-grid integrator (:mod:`lftid.simulate`)
+    uses for speed where a model has them and which return None by default:
+
+    * :meth:`explicit_loop`: the model as a linear system with a static
+      nonlinearity in an explicit loop (an LFT with ``D22 = 0``);
+    * :meth:`float_rhs`: the right-hand side on Python floats (a state-space
+      model's expressions printed for :mod:`math`).
+
+    Every path gives the numbers of :meth:`rhs` to round-off.
     """
+
+    def explicit_loop(self, w: np.ndarray) -> ExplicitLoop | None:
+        """The model taken apart at the parameters ``w`` (nw,), or None (the default).
+
+        An optional ability (see the class docstring).
+        """
+        return None
+
+    def float_rhs(self, check: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+                  ) -> Callable[..., list[float]] | None:
+        """``phi(t, *x, *w, *u)`` on Python floats, a list of n floats; or None (the default).
+
+        An optional ability (see the class docstring). It may raise
+        :class:`ArithmeticError`, :class:`ValueError` or :class:`TypeError`
+        where numpy would give inf or nan.
+
+        Parameters
+        ----------
+        check : (t, x, w, u), optional
+            One point (a float and arrays of shapes (n,), (nw,), (m,)) at which
+            the float form is compared with :meth:`rhs`; where it disagrees or
+            fails there it is dropped for good and None is returned.
+        """
+        return None
 
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]

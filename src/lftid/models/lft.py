@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..names import check_names
-from .base import JacobianDerivative, Model, ModelEvaluation
+from .base import ExplicitLoop, JacobianDerivative, Model, ModelEvaluation
 from .nonlinear import Nonlinearity, NonlinearityEvaluation, as_nonlinearity
 from .parametric import ConstantMatrix, ParametricMatrix, as_parametric
 
-__all__ = ["IllPosedLoopError", "LFTModel"]
+__all__ = ["IllPosedLoopError", "JacobianDerivativeParts", "JacobianParts", "LFTModel"]
 
 _MATRICES = ("A", "B1", "B2", "C1", "C2", "D11", "D12", "D21", "D22")
 
@@ -56,8 +56,8 @@ class _Values:
 
 
 @dataclass(frozen=True)
-class _JacobianParts:
-    """``phi``, ``h`` and their Jacobians, kept in the LFT's low-rank form (internal).
+class JacobianParts:
+    """``phi``, ``h`` and their Jacobians, kept in the LFT's low-rank form.
 
     ``fx = A + B2 qz[:, :, :n]``, ``fw = [Mth, 0] + B2 qz[:, :, n:]``, and
     ``hx``, ``hw`` alike with ``C1``, ``D12``, ``Hth``; ``qz = dq/dz`` is
@@ -76,8 +76,8 @@ class _JacobianParts:
 
 
 @dataclass(frozen=True)
-class _JacobianDerivativeParts:
-    """The directional derivative of the Jacobians in low-rank form (internal).
+class JacobianDerivativeParts:
+    """The directional derivative of the Jacobians in low-rank form.
 
     ``dfx = dA + dB2 qz_x + B2 dqz_x``, ``dfw = [dMth, 0] + dB2 qz_w + B2 dqz_w``,
     and the output rows alike with ``dC1``, ``dD12``, ``D12``, ``dHth``.
@@ -223,6 +223,34 @@ class LFTModel(Model):
     def n_theta(self) -> int:
         return len(self.theta_names)
 
+    @property
+    def loop_is_algebraic(self) -> bool:
+        """Whether ``p`` depends on ``q`` (``D22 != 0``): the loop is then solved by Newton."""
+        return self._loop_is_algebraic
+
+    def explicit_loop(self, w: np.ndarray) -> ExplicitLoop | None:
+        """The model taken apart at ``w`` (nw,) where its loop is explicit (``D22 = 0``).
+
+        See :meth:`Model.explicit_loop`; None for an algebraic loop.
+        """
+        if self._loop_is_algebraic:
+            return None
+        w = np.asarray(w, dtype=float)
+        d = self.n_theta
+        M = self._values(w[:d], 0).M
+        be = w[d:]
+        nl = self.nonlinearity
+        if nl is None:
+            def q_of(p: np.ndarray) -> np.ndarray:
+                return np.zeros(0)
+            forms: list[tuple[int, list[float]]] | None = []
+        else:
+            def q_of(p: np.ndarray) -> np.ndarray:
+                return nl.evaluate(p[None, :], be, order=0).q[0]
+            forms = nl.scalar_forms(be)
+        mats = [np.ascontiguousarray(M[k], dtype=float) for k in ("A", "B1", "B2", "C2", "D21")]
+        return ExplicitLoop(*mats, q_of, forms)
+
     def matrix(self, key: str) -> ParametricMatrix:
         """The parameterised block ``key`` (``"A"``, ``"B1"``, ..., ``"D22"``)."""
         if key not in self._mats:
@@ -332,7 +360,7 @@ class LFTModel(Model):
             q = self._loop_output(t, x, u, w[self.n_theta:], V)
             f, h = self._rhs_output(x, u, q, V.M)
             return ModelEvaluation(f, h)
-        parts = self._jacobian_parts(t, x, w, u)
+        parts = self.jacobian_parts(t, x, w, u)
         fx, fw = self._close(parts.A, parts.Mth, parts.B2, parts.qz)
         hx, hw = self._close(parts.C1, parts.Hth, parts.D12, parts.qz)
         return ModelEvaluation(parts.f, parts.h, fx, fw, hx, hw)
@@ -348,7 +376,7 @@ class LFTModel(Model):
         h = x @ M["C1"].T + u @ M["D11"].T + q @ M["D12"].T
         return f, h
 
-    def _jacobian_parts(self, t, x, w, u) -> _JacobianParts:
+    def jacobian_parts(self, t, x, w, u) -> JacobianParts:
         """``phi``, ``h`` and their Jacobians in the LFT's own low-rank form.
 
         The estimator propagates with ``fx = A + B2 dq/dx`` without ever
@@ -369,7 +397,7 @@ class LFTModel(Model):
         coeffs = self._coefficients(x, u, q, V)
         qz = self._loop_jacobian(t, ev, coeffs, V) if self.nonlinearity \
             else np.zeros((N, 0, self.n_states + self.n_parameters))
-        return _JacobianParts(f, h, M["A"], M["B2"], M["C1"], M["D12"], qz, coeffs["Mth"],
+        return JacobianParts(f, h, M["A"], M["B2"], M["C1"], M["D12"], qz, coeffs["Mth"],
                               coeffs["Hth"])
 
     def _coefficients(self, x, u, q, V: _Values) -> dict[str, np.ndarray]:
@@ -412,13 +440,13 @@ class LFTModel(Model):
         return jx if jx.shape[0] == N else np.broadcast_to(jx, (N, *Kx.shape)).copy(), jw
 
     def jacobian_derivative(self, t, x, w, u, dx, dw):
-        parts = self._jacobian_derivative_parts(t, x, w, u, dx, dw)
+        parts = self.jacobian_derivative_parts(t, x, w, u, dx, dw)
         dfx, dfw = self._d_close(parts.dA, parts.dMth, parts.B2, parts.dB2, parts.qz, parts.dqz)
         dhx, dhw = self._d_close(parts.dC1, parts.dHth, parts.D12, parts.dD12, parts.qz,
                                  parts.dqz)
         return JacobianDerivative(dfx, dfw, dhx, dhw)
 
-    def _jacobian_derivative_parts(self, t, x, w, u, dx, dw) -> _JacobianDerivativeParts:
+    def jacobian_derivative_parts(self, t, x, w, u, dx, dw) -> JacobianDerivativeParts:
         """The directional derivative of the Jacobians in low-rank form.
 
         ``dfx = dA + dB2 dq/dx + B2 d(dq/dx)``: constant plus rank ``2 nq``;
@@ -474,7 +502,7 @@ class LFTModel(Model):
                 dqz = dR
         dMth = self._d_th_block("A", "B1", "B2", x, u, q, dx, dq, dK, ddK, dM)
         dHth = self._d_th_block("C1", "D11", "D12", x, u, q, dx, dq, dK, ddK, dM)
-        return _JacobianDerivativeParts(dK["A"], dK["B2"], M["B2"], dK["C1"], dK["D12"],
+        return JacobianDerivativeParts(dK["A"], dK["B2"], M["B2"], dK["C1"], dK["D12"],
                                         M["D12"], qz, dqz, dMth, dHth)
 
     @staticmethod

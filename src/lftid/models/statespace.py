@@ -22,7 +22,7 @@ StateSpaceModel(states=['theta', 'omega'], inputs=['tau'], outputs=['theta'], pa
 from __future__ import annotations
 
 import keyword
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -97,6 +97,97 @@ def _check_differentiated(exprs: Iterable[sympy.Expr], what: str) -> None:
             raise ValueError(f"{what}: sympy cannot differentiate {e} in closed form.")
 
 
+def _constant_values(constants: Mapping[str, float] | None) -> dict[str, float]:
+    """The named constants as finite floats."""
+    if constants is None:
+        return {}
+    if not isinstance(constants, Mapping):
+        raise TypeError(f"`constants` must be a mapping name -> float, got "
+                        f"{type(constants).__name__}.")
+    out: dict[str, float] = {}
+    for k, v in constants.items():
+        try:
+            fv = float(v)
+        except (TypeError, ValueError):
+            raise TypeError(f"constant {k!r} must be a number, got {v!r}.") from None
+        if not np.isfinite(fv):
+            raise ValueError(f"constant {k!r} is not finite: {v!r}.")
+        out[str(k)] = fv
+    return out
+
+
+def _check_namespace(kinds: list[tuple[str, tuple[str, ...]]],
+                     output_names: tuple[str, ...]) -> None:
+    """Every name an expression may use is an identifier and has one kind."""
+    owner: dict[str, str] = {}
+    for kind, names in kinds:
+        for nm in names:
+            _check_identifier(nm, kind)
+            if nm in owner:
+                raise ValueError(f"the name {nm!r} is used both as a {owner[nm]} and as a "
+                                 f"{kind}; names must be unique.")
+            owner[nm] = kind
+    for nm in output_names:
+        _check_identifier(nm, "output")
+
+
+def _expand_definitions(definitions: Mapping[str, ExprLike], local: dict[str, sympy.Symbol],
+                        const_subs: dict[sympy.Symbol, sympy.Float]
+                        ) -> tuple[dict[sympy.Symbol, sympy.Expr], dict[str, sympy.Expr]]:
+    """Parse the definitions in order; adds their symbols to ``local``.
+
+    Returns the substitution of each definition's symbol by its expanded
+    expression and, by name, the expanded expressions with the constants in.
+    """
+    def_subs: dict[sympy.Symbol, sympy.Expr] = {}
+    def_exprs: dict[str, sympy.Expr] = {}
+    for k, v in definitions.items():
+        k = str(k)
+        what = f"definition {k!r}"
+        e = as_expression(v, local, what)
+        _check_real(e, v, what)
+        # Earlier definitions are already expanded, so one pass suffices.
+        e = e.xreplace(def_subs)
+        local[k] = sympy.Symbol(k, real=True)
+        def_subs[local[k]] = e
+        def_exprs[k] = e.xreplace(const_subs)
+    return def_subs, def_exprs
+
+
+def _jacobians(f_exprs: tuple[sympy.Expr, ...], h_exprs: tuple[sympy.Expr, ...],
+               x_sym: Sequence[sympy.Symbol], w_sym: Sequence[sympy.Symbol]
+               ) -> dict[str, sympy.Matrix]:
+    """``fx, fw, hx, hw`` by sympy, checked for closed forms."""
+    F, H = sympy.Matrix(f_exprs), sympy.Matrix(h_exprs)
+    xs, ws = sympy.Matrix(x_sym), sympy.Matrix(w_sym)
+    n, r, nw = len(x_sym), len(h_exprs), len(w_sym)
+    jac = {
+        "fx": F.jacobian(xs) if n else sympy.zeros(n, 0),
+        "fw": F.jacobian(ws) if nw else sympy.zeros(n, 0),
+        "hx": H.jacobian(xs) if n else sympy.zeros(r, 0),
+        "hw": H.jacobian(ws) if nw else sympy.zeros(r, 0),
+    }
+    _check_differentiated((e for m in jac.values() for e in m), "Jacobian")
+    return jac
+
+
+def _flat_layout(values: list[sympy.Expr], jac: dict[str, sympy.Matrix], n: int, r: int,
+                 nw: int) -> tuple[list[sympy.Expr], tuple[tuple[str, int, int, tuple], ...]]:
+    """The order-1 function's flat outputs: f, h, then each Jacobian row-major.
+
+    The layout gives each block's key, slice bounds and shape.
+    """
+    layout: list[tuple[str, int, int, tuple[int, ...]]] = []
+    flat: list[sympy.Expr] = list(values)
+    pos = len(values)
+    for key, shape in (("fx", (n, n)), ("fw", (n, nw)), ("hx", (r, n)), ("hw", (r, nw))):
+        entries = list(jac[key])
+        layout.append((key, pos, pos + len(entries), shape))
+        flat.extend(entries)
+        pos += len(entries)
+    return flat, tuple(layout)
+
+
 class StateSpaceModel(Model):
     """A nonlinear state-space model defined by sympy expressions.
 
@@ -169,42 +260,19 @@ class StateSpaceModel(Model):
             raise ValueError("`rhs` is empty; the model needs at least one state.")
         if not output_names:
             raise ValueError("`outputs` is empty; the model needs at least one output.")
-        if constants is None:
-            constants = {}
-        if not isinstance(constants, Mapping):
-            raise TypeError(f"`constants` must be a mapping name -> float, got "
-                            f"{type(constants).__name__}.")
+        const_values = _constant_values(constants)
         if definitions is None:
             definitions = {}
         if not isinstance(definitions, Mapping):
             raise TypeError(f"`definitions` must be a mapping name -> expression, got "
                             f"{type(definitions).__name__}.")
-        const_values: dict[str, float] = {}
-        for k, v in constants.items():
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise TypeError(f"constant {k!r} must be a number, got {v!r}.") from None
-            if not np.isfinite(fv):
-                raise ValueError(f"constant {k!r} is not finite: {v!r}.")
-            const_values[str(k)] = fv
         time = str(time)
-
         # One namespace for everything an expression can refer to; outputs
         # are not in it, so they may reuse state names.
-        kinds = [("state", state_names), ("input", input_names),
-                 ("parameter", parameter_names), ("constant", tuple(const_values)),
-                 ("definition", tuple(str(k) for k in definitions)), ("time", (time,))]
-        owner: dict[str, str] = {}
-        for kind, names in kinds:
-            for nm in names:
-                _check_identifier(nm, kind)
-                if nm in owner:
-                    raise ValueError(f"the name {nm!r} is used both as a {owner[nm]} and as a "
-                                     f"{kind}; names must be unique.")
-                owner[nm] = kind
-        for nm in output_names:
-            _check_identifier(nm, "output")
+        _check_namespace([("state", state_names), ("input", input_names),
+                          ("parameter", parameter_names), ("constant", tuple(const_values)),
+                          ("definition", tuple(str(k) for k in definitions)),
+                          ("time", (time,))], output_names)
 
         x_sym = symbols_of(state_names)
         w_sym = symbols_of(parameter_names)
@@ -213,19 +281,7 @@ class StateSpaceModel(Model):
         local: dict[str, sympy.Symbol] = {str(s): s for s in [*x_sym, *w_sym, *u_sym, t_sym]}
         local.update({k: sympy.Symbol(k, real=True) for k in const_values})
         const_subs = {local[k]: sympy.Float(v) for k, v in const_values.items()}
-
-        def_subs: dict[sympy.Symbol, sympy.Expr] = {}
-        def_exprs: dict[str, sympy.Expr] = {}
-        for k, v in definitions.items():
-            k = str(k)
-            what = f"definition {k!r}"
-            e = as_expression(v, local, what)
-            _check_real(e, v, what)
-            # Earlier definitions are already expanded, so one pass suffices.
-            e = e.xreplace(def_subs)
-            local[k] = sympy.Symbol(k, real=True)
-            def_subs[local[k]] = e
-            def_exprs[k] = e.xreplace(const_subs)
+        def_subs, def_exprs = _expand_definitions(definitions, local, const_subs)
 
         def parse(v: ExprLike, what: str) -> sympy.Expr:
             e = as_expression(v, local, what)
@@ -236,33 +292,11 @@ class StateSpaceModel(Model):
                         for nm, v in zip(state_names, rhs_in, strict=True))
         h_exprs = tuple(parse(v, f"output {nm!r}")
                         for nm, v in zip(output_names, out_in, strict=True))
-
-        F = sympy.Matrix(f_exprs)
-        H = sympy.Matrix(h_exprs)
-        xs, ws = sympy.Matrix(x_sym), sympy.Matrix(w_sym)
-        n, r, nw = len(x_sym), len(h_exprs), len(w_sym)
-        jac = {
-            "fx": F.jacobian(xs) if n else sympy.zeros(n, 0),
-            "fw": F.jacobian(ws) if nw else sympy.zeros(n, 0),
-            "hx": H.jacobian(xs) if n else sympy.zeros(r, 0),
-            "hw": H.jacobian(ws) if nw else sympy.zeros(r, 0),
-        }
-        _check_differentiated((e for m in jac.values() for e in m), "Jacobian")
-
+        jac = _jacobians(f_exprs, h_exprs, x_sym, w_sym)
         groups = [[t_sym], x_sym, w_sym, u_sym]
         batched = [True, True, False, True]
         values = [*f_exprs, *h_exprs]
-        # Flat layout of the order-1 function: f, h, then each Jacobian
-        # row-major; _layout gives each block's slice and shape.
-        layout: list[tuple[str, int, int, tuple[int, ...]]] = []
-        flat: list[sympy.Expr] = list(values)
-        pos = len(values)
-        for key, shape in (("fx", (n, n)), ("fw", (n, nw)), ("hx", (r, n)), ("hw", (r, nw))):
-            entries = list(jac[key])
-            layout.append((key, pos, pos + len(entries), shape))
-            flat.extend(entries)
-            pos += len(entries)
-
+        flat, layout = _flat_layout(values, jac, len(x_sym), len(h_exprs), len(w_sym))
         state = {
             "state_names": state_names,
             "input_names": input_names,
@@ -283,11 +317,13 @@ class StateSpaceModel(Model):
             "_jac": {k: sympy.ImmutableMatrix(m) for k, m in jac.items()},
             "_groups": groups,
             "_batched": batched,
-            "_layout": tuple(layout),
+            "_layout": layout,
             "_values_fn": CompiledArray(values, groups, batched),
             "_jac_fn": CompiledArray(flat, groups, batched),
             "_dj_fn": None,
             "_dj_layout": None,
+            # The float form of float_rhs, built and checked on first use.
+            "_float": {},
         }
         for k, v in state.items():
             object.__setattr__(self, k, v)
@@ -342,6 +378,42 @@ class StateSpaceModel(Model):
         return dict(self._jac)
 
     # -- evaluation -------------------------------------------------------------
+
+    def float_rhs(self, check: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+                  ) -> Callable[..., list[float]] | None:
+        """``phi(t, *x, *w, *u)`` on Python floats: the expressions printed for :mod:`math`.
+
+        Several times cheaper per call than numpy on one point; see
+        :meth:`Model.float_rhs` for the contract. Built once; None where
+        sympy cannot print the expressions, and from the first ``check``
+        point at which it fails or disagrees with :meth:`rhs` on.
+        """
+        cell = self._float
+        if "fn" not in cell:
+            syms = self._symbols
+            args = [syms[self.time_name], *(syms[nm] for nm in self.state_names),
+                    *(syms[nm] for nm in self.parameter_names),
+                    *(syms[nm] for nm in self.input_names)]
+            try:
+                cell["fn"] = sympy.lambdify(args, list(self._f_exprs), modules="math",
+                                            cse=True, dummify=True)
+            except Exception:  # any printer failure only means: no float form
+                cell["fn"] = None
+        fn = cell["fn"]
+        if fn is None or check is None:
+            return fn
+        t, x, w, u = check
+        try:
+            k = fn(float(t), *(float(v) for v in x), *(float(v) for v in w),
+                   *(float(v) for v in u))
+            ref = self.rhs(np.array([t], dtype=float), np.asarray(x, dtype=float)[None, :],
+                           w, np.asarray(u, dtype=float)[None, :])[0]
+            agrees = np.allclose(k, ref, rtol=1e-12, atol=1e-300, equal_nan=True)
+        except Exception:  # NameError for a function math lacks, or math raises
+            agrees = False
+        if not agrees:
+            cell["fn"] = None
+        return cell["fn"]
 
     def _check(self, t: Any, x: Any, w: Any, u: Any) -> tuple[np.ndarray, ...]:
         # Hot path: a handful of shape comparisons, no copies of float arrays.
