@@ -129,41 +129,37 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
     return Propagation(nodes, mids)
 
 
-def _derivatives(Mx: np.ndarray | LowRankJacobian, G: np.ndarray, idx: np.ndarray,
-                 Y: np.ndarray) -> np.ndarray:
-    """``M_e Y_k + [G_e, 0]`` for the points ``e = idx[k]``: (k, n, c)."""
-    if isinstance(Mx, LowRankJacobian):
-        out = np.matmul(Mx.const, Y) + np.matmul(Mx.left, np.matmul(Mx.right[idx], Y))
-    else:
-        out = np.matmul(Mx[idx], Y)
-    out[:, :, :G.shape[2]] += G[idx]
-    return out
-
-
 def _propagate_numpy(Mx: np.ndarray | LowRankJacobian, G: np.ndarray, Y0: np.ndarray,
                      start: np.ndarray, mid: np.ndarray, end: np.ndarray, h: np.ndarray,
                      nodes: np.ndarray, mids: np.ndarray) -> None:
-    """RK4 for ``Y' = M(t) Y + [G(t), 0]`` as a Python loop, into ``nodes`` and ``mids``."""
+    """RK4 for ``Y' = M(t) Y + [G(t), 0]`` as a Python loop, into ``nodes`` and ``mids``.
+
+    A chunk of steps at a time: the dense matrices and the forcing at the
+    chunk's start, mid and end points are gathered at once (a numpy call per
+    stage costs more), into ``Mc``, ``Gc`` indexed by the chunk's own points.
+    """
     cg = G.shape[2]
-    if isinstance(Mx, LowRankJacobian):
-        const, left, right = Mx.const, Mx.left, Mx.right
-
-        def stage(e: int, Y: np.ndarray) -> np.ndarray:
-            out = const @ Y + left @ (right[e] @ Y)
-            out[:, :cg] += G[e]
-            return out
-    else:
-        def stage(e: int, Y: np.ndarray) -> np.ndarray:
-            out = Mx[e] @ Y
-            out[:, :cg] += G[e]
-            return out
-
-    nodes[0] = Y0
-    # k1 of every step, the derivative at its start, is kept in `mids` until
-    # the midpoints replace it.
-    rk4_fixed(stage, Y0.copy(), start, mid, end, h, nodes, k_start=mids, check_finite=False)
     S = h.size
+    Y = Y0.copy()
+    nodes[0] = Y
     for j0 in range(0, S, _CHUNK):
         j1 = min(j0 + _CHUNK, S)
-        d_end = _derivatives(Mx, G, end[j0:j1], nodes[j0 + 1:j1 + 1])
+        k = j1 - j0
+        points = np.concatenate([start[j0:j1], mid[j0:j1], end[j0:j1]])
+        Mc, Gc = Mx[points], G[points]
+
+        def stage(e: int, Yc: np.ndarray, Mc: np.ndarray = Mc, Gc: np.ndarray = Gc
+                  ) -> np.ndarray:
+            out = Mc[e] @ Yc
+            out[:, :cg] += Gc[e]
+            return out
+
+        local = np.arange(k)
+        # k1 of every step, the derivative at its start, is kept in `mids`
+        # until the Hermite midpoints replace it.
+        rk4_fixed(stage, Y, local, k + local, 2 * k + local, h[j0:j1], nodes[j0:j1 + 1],
+                  k_start=mids[j0:j1], check_finite=False)
+        Y = nodes[j1]
+        d_end = np.matmul(Mc[2 * k:], nodes[j0 + 1:j1 + 1])
+        d_end[:, :, :cg] += Gc[2 * k:]
         mids[j0:j1] = hermite_midpoints(nodes[j0:j1 + 1], mids[j0:j1], d_end, h[j0:j1])
