@@ -102,8 +102,8 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: A ratchet: a module listed here must still break the rule (remove it when
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
-    "size": {"config.py", "models/nonlinear.py"},
-    "functions": {"config.py", "io/data.py", "models/statespace.py"},
+    "size": {"config.py"},
+    "functions": {"config.py", "io/data.py"},
     "imports": {"config.py"},
     "layers": set(),
 }
