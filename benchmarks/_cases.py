@@ -166,7 +166,7 @@ def ase_case(n_samples: int = 101, duration: float | None = None, n_modes: int =
     # Short records from the high-accuracy integrator, independent of the
     # estimator's grid; a long one from a fine RK4 grid (it only times steps).
     sim = simulate(model, ASE_TRUE, x0, rec) if n_samples <= 201 else \
-        simulate(model, ASE_TRUE, x0, rec, method="RK4", refine=8)
+        simulate(model, ASE_TRUE, x0, rec, integrator="RK4", refine=8)
     if not sim.success:
         raise RuntimeError(f"the synthetic ASE record failed: {sim.message}")
     rec = sim.to_record(noise=noise or None, seed=1)
@@ -212,7 +212,7 @@ def uav_case(n_samples: int = 101, n_free_x0: int = 0) -> Case:
     t = np.linspace(0.0, 5e-4 * (n_samples - 1), n_samples)
     rec = Record(t, np.full(n_samples, 0.1), inputs=[step], name=f"uav-{n_samples}")
     sim = simulate(model, true, x0, rec) if n_samples <= 201 else \
-        simulate(model, true, x0, rec, method="RK4", refine=8)
+        simulate(model, true, x0, rec, integrator="RK4", refine=8)
     if not sim.success:
         raise RuntimeError(f"the generic UAV record failed: {sim.message}")
     order = np.argsort(-np.abs(x0) - 1e-9 * np.arange(x0.size))

@@ -379,10 +379,10 @@ def main(out_dir: Path) -> None:
     onsets.sort()
     t = np.linspace(0.0, 10.0, 5001)
     u = np.zeros((t.size, 1))
-    sim_nl = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, method="RK4",
+    sim_nl = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, integrator="RK4",
                       refine=2)
     lin = generic_uav(nonlinear=False)
-    sim_lin = simulate(lin.lft, lin.true_parameters, {"xid9": 1e-3}, t, u, method="RK4",
+    sim_lin = simulate(lin.lft, lin.true_parameters, {"xid9": 1e-3}, t, u, integrator="RK4",
                        refine=2)
     last = t >= t[-1] - 1.0
     p_amp = float(np.abs(sim_nl.p[last, 0]).max())

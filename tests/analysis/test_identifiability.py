@@ -24,8 +24,8 @@ def test_parameter_sensitivity_matches_finite_differences_of_simulations():
     rec = Record(t, np.cos(t))
     tab = sensitivity(model, rec, {"k": 4.0}, [0.1, 0.0], refine=8)
     h = 1e-6
-    fd = (simulate(model, {"k": 4 + h}, [0.1, 0], rec, method="RK4", refine=8).y
-          - simulate(model, {"k": 4 - h}, [0.1, 0], rec, method="RK4", refine=8).y) / (2 * h)
+    fd = (simulate(model, {"k": 4 + h}, [0.1, 0], rec, integrator="RK4", refine=8).y
+          - simulate(model, {"k": 4 - h}, [0.1, 0], rec, integrator="RK4", refine=8).y) / (2 * h)
     assert np.allclose(tab.Yz[0][:, :, 2], fd, atol=1e-7)
 
 

@@ -229,7 +229,7 @@ def test_cubic_damper_turns_the_instability_into_a_limit_cycle(uav):
     # the oscillation needs about 6 s to grow to it.
     t = np.linspace(0.0, 8.0, 4001)
     u = np.zeros((t.size, 1))
-    sim = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, method="RK4", refine=2)
+    sim = simulate(uav.lft, uav.true_parameters, {"xid9": 1e-3}, t, u, integrator="RK4", refine=2)
     assert sim.success and np.all(np.isfinite(sim.x))
     p = sim.p[:, 0]
     amp = [np.abs(p[(t >= s) & (t < s + 1.0)]).max() for s in range(8)]
@@ -238,7 +238,7 @@ def test_cubic_damper_turns_the_instability_into_a_limit_cycle(uav):
     # ... and levels off at a sustained, bounded oscillation ...
     assert 0.95 < amp[7] / amp[6] < 1.05
     # ... which a large start decays to: the cycle attracts from both sides.
-    big = simulate(uav.lft, uav.true_parameters, {"xid9": 1.0}, t, u, method="RK4", refine=2)
+    big = simulate(uav.lft, uav.true_parameters, {"xid9": 1.0}, t, u, integrator="RK4", refine=2)
     amp_big = np.abs(big.p[t >= 7.0, 0]).max()
     assert np.abs(big.p[t < 1.0, 0]).max() > 3.0 * amp_big
     assert amp_big == pytest.approx(amp[7], rel=0.03)

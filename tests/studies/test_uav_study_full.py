@@ -44,7 +44,7 @@ def test_the_fixed_grid_limit_cycle_equals_the_adaptive_one(full_study):
     late = t >= 2.25
     amp = {}
     for method in ("DOP853", LCO_INTEGRATOR):
-        sim = simulate(uav.lft, uav.true_parameters, None, rec, method=method)
+        sim = simulate(uav.lft, uav.true_parameters, None, rec, integrator=method)
         rot = uav.hinge_rotation(sim.x)[late]
         r = rot - np.polyval(np.polyfit(t[late], rot, 2), t[late])
         amp[method] = 0.5 * (r.max() - r.min())

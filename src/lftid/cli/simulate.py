@@ -48,7 +48,7 @@ def simulate(config: str, out: Path | None, as_json: bool, quiet: bool,
     ok = all(s.success for s in sims)
     for r, (rec, sim) in enumerate(zip(exp.records, sims, strict=True)):
         io.say(f"record {r} ({rec.name}): {rec.n_samples} samples, "
-               f"t = {rec.t[0]:g} to {rec.t[-1]:g} s, {sim.method}: {sim.message}")
+               f"t = {rec.t[0]:g} to {rec.t[-1]:g} s, {sim.integrator}: {sim.message}")
     io.say(f"result: {folder}" + (f" (simulated records: {', '.join(files)})" if files else ""))
     io.result({"command": "simulate", "success": ok, "out": str(folder), "files": files,
                "records": [{"name": rec.name, "n_samples": rec.n_samples,

@@ -33,7 +33,7 @@ from ..simulate import integrate_fixed
 from ..status import Status
 from .aids import REJECTED, Trial, Verdict
 from .covariance import Uncertainty, cramer_rao, noise_covariance
-from .linearize import Trajectory, _Evaluator
+from .linearize import Evaluator, Trajectory
 from .lstsq import SingularInformationError, StepSolution, solve_step
 from .options import Analysis, Stopping
 from .procedures import QL2
@@ -122,7 +122,7 @@ class _Merit:
 
 def _sensitivities(problem: Problem, refs: list[Trajectory], x0s: Sequence[np.ndarray],
                    increments: list[Trajectory] | None,
-                   evaluators: list[_Evaluator] | None = None) -> list[StepSensitivity]:
+                   evaluators: list[Evaluator] | None = None) -> list[StepSensitivity]:
     model = problem.model
     out = []
     for r, rp in enumerate(problem.records):
@@ -238,7 +238,7 @@ def _iterate(state: IterationState) -> tuple[IterationState, _Candidate | None,
     increments = None
     stage_ws: list[np.ndarray] = []
     try:
-        evaluators = [_Evaluator(problem.model, rp.ev.t, rp.ev.u, ref)
+        evaluators = [Evaluator(problem.model, rp.ev.t, rp.ev.u, ref)
                       for rp, ref in zip(problem.records, refs, strict=True)]
         for stage in range(1, problem.procedure.steps_per_iteration + 1):
             sens = _sensitivities(problem, refs, state.x0, increments, evaluators)

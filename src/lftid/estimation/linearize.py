@@ -167,7 +167,6 @@ class Evaluator:
 
 
 #: Deprecated private name of :class:`Evaluator`, kept while other modules move over.
-_Evaluator = Evaluator
 
 
 def linearize(model: Model, procedure: Procedure, t: np.ndarray, u: np.ndarray,

@@ -249,7 +249,7 @@ def save_simulation(out: str | os.PathLike, simulations: Sequence[Any], records:
             arrays[f"record{r}/{k}"] = v
         arrays[f"record{r}/x"] = sim.x
         runs.append({"success": bool(sim.success), "message": sim.message,
-                     "method": sim.method, "state_names": list(sim.state_names),
+                     "method": sim.integrator, "state_names": list(sim.state_names),
                      "output_names": list(sim.output_names)})
     payload = {"runs": runs, "success": all(r["success"] for r in runs), "files": list(files)}
     return save_result(out, "simulate", payload, arrays=arrays, config=config,

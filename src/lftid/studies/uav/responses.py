@@ -136,7 +136,7 @@ def _nonlinear_response(st: _Study, early_linear: float, md: list[str]
         # amplitude to 2e-7 relative (tests/studies/test_uav_study_full.py)
         # in an eighth of the time
         sims[f_be] = simulate(st.uav.lft, dict(st.truth, be=f_be * st.truth["be"]), None,
-                              _step_record(t), method=LCO_INTEGRATOR)
+                              _step_record(t), integrator=LCO_INTEGRATOR)
     sim = next(v for k, v in sims.items() if math.isclose(k, 1.0))
     rot, rot_label = _hinge_rotation(st.uav, sim)
     quarter = t >= 0.75 * t[-1]

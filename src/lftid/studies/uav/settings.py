@@ -51,7 +51,7 @@ AIDS: dict[str, Callable[[], dict[str, Any]]] = {
     "segments(4)": lambda: {"segments": 4},
 }
 
-#: Integrator of the limit-cycle simulations (``simulate(method=...)``), on a
+#: Integrator of the limit-cycle simulations (``simulate(integrator=...)``), on a
 #: 2000 Hz grid.
 LCO_INTEGRATOR = "RK4"
 
