@@ -7,7 +7,13 @@ tangent hyperbolas and Kogan, plain and with each aid. It was written by
 this module run as a script (``python tests/estimation/test_engine_reference.py``)
 from the engine as it was before the loop became a fold over an immutable
 iteration state; a restructuring that changes no arithmetic reproduces every
-iterate to round-off.
+iterate to round-off. The restructured engine reproduced all 114 records
+to 1e-10 on its branch; the record was written again when that branch met
+the numerics restructuring, whose RK4 update sums its stages in another
+order (``k1 + 2 (k2 + k3) + k4``; checked on its own to 1e-10 against the
+simulations and steps of the code before, ``tests/test_frozen_numbers.py``):
+round-off is amplified in diverging runs and is the whole cost of an exact
+fit, so the two changes are checked each against the code before them.
 """
 
 from __future__ import annotations
