@@ -103,11 +103,11 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
     "size": {"analysis/sweep.py", "ase/assembly.py", "ase/rfa.py", "ase/structure.py",
-             "cases/generic_uav.py", "config.py", "models/nonlinear.py",
+             "cases/generic_uav.py", "models/nonlinear.py",
              "studies/uav/study.py"},
-    "functions": {"ase/assembly.py", "ase/rfa.py", "config.py", "estimation/engine.py",
+    "functions": {"ase/assembly.py", "ase/rfa.py", "estimation/engine.py",
                   "io/data.py", "models/statespace.py", "studies/uav/study.py"},
-    "imports": {"analysis/sweep.py", "ase/flutter.py", "cli.py", "config.py", "demo.py",
+    "imports": {"analysis/sweep.py", "ase/flutter.py", "cli.py", "demo.py",
                 "estimation/estimate.py", "io/results.py", "report/html.py", "report/plots.py",
                 "studies/uav/study.py"},
     "layers": {"analysis/sweep.py", "io/results.py", "report/html.py"},

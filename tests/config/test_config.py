@@ -18,7 +18,7 @@ from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE, cubic_damper
 from lftid.config import Config, ConfigError, load_config, parse_config, to_toml
 from lftid.io.data import DataError
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 # Few examples and a 5 s deadline per example: the suite stays fast, and a loader
 # that is slow on some input fails the test instead of passing unnoticed.
 FUZZ = settings(max_examples=40, deadline=5000,

@@ -1,0 +1,125 @@
+"""Records from resolved ``[[record]]`` tables: a data file, a case's record, signals.
+
+A record with ``[record.simulate]`` gets its outputs by simulating the
+model from its inputs, with the noise and seed of that table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import sympy
+
+from ..cases.registry import CASES
+from ..io.data import load_record
+from ..models.base import Model
+from ..models.symbolic import as_expression
+from ..names import suggest
+from ..record import Record
+from ..simulate import simulate
+from .errors import ConfigError, quote
+
+__all__ = ["build_record", "check_list_in", "check_names_in", "noise_vector"]
+
+
+def build_record(spec: Mapping[str, Any], model: Model, key: str) -> Record:
+    """The record of a resolved, completed ``[[record]]`` table (``key``: its key path).
+
+    Raises
+    ------
+    ConfigError, DataError
+    """
+    common = dict(interpolation=spec["interpolation"], units=spec.get("units") or None)
+    if "benchmark" in spec:
+        return _case_record(spec, key)
+    if "file" in spec:
+        rec = load_record(spec["file"], format=spec.get("format"), time=spec.get("time"),
+                          inputs=spec.get("inputs"),
+                          outputs=None if "simulate" in spec else spec.get("outputs"),
+                          missing=spec["missing"], name=spec.get("name"),
+                          window=spec.get("window"), delimiter=spec.get("delimiter"),
+                          columns=spec.get("columns"), **common)
+    else:
+        ts = spec["t"]
+        t = np.linspace(ts["start"], ts["stop"], ts["samples"])
+        u = _signals(spec["signals"], t, key)
+        try:
+            rec = Record(t, u if u.shape[1] else None, inputs=list(spec["signals"]) or None,
+                         name=spec.get("name", "simulated"), **common)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(key, str(exc)) from None
+    if "simulate" in spec:
+        rec = _simulated(spec["simulate"], model, rec, f"{key}.simulate")
+    return rec
+
+
+def _case_record(spec: Mapping[str, Any], key: str) -> Record:
+    try:
+        rec = CASES[spec["benchmark"]].simulated_record(
+            noise=spec["noise"], seed=spec["seed"], n_samples=spec["n_samples"],
+            duration=spec["duration"], params=spec.get("params"))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(key, str(exc)) from None
+    if spec.get("name"):
+        rec = Record(rec.t, rec.u, rec.y, inputs=rec.input_names, outputs=rec.output_names,
+                     units=rec.units, name=spec["name"], interpolation=spec["interpolation"])
+    return rec
+
+
+def _simulated(rs: Mapping[str, Any], model: Model, rec: Record, key: str) -> Record:
+    try:
+        sim = simulate(model, rs["params"], rs["x0"], rec, method=rs["method"],
+                       refine=rs["refine"])
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(key, str(exc)) from None
+    if not sim.success:
+        raise ConfigError(key, f"the simulation failed: {sim.message}")
+    noise = noise_vector(rs["noise"], model, f"{key}.noise")
+    return sim.to_record(noise=noise if np.any(noise) else None, seed=rs["seed"])
+
+
+def _signals(signals: Mapping[str, Any], t: np.ndarray, key: str) -> np.ndarray:
+    """The input signals, formulas of ``t``, on the samples ``t``; shape (N, m)."""
+    tsym = sympy.Symbol("t", real=True)
+    cols = []
+    for nm, ex in signals.items():
+        sk = f"{key}.signals.{quote(nm)}"
+        try:
+            e = as_expression(ex, {"t": tsym}, "the formula")
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(sk, f"{exc} (an input signal may use only the time `t`)") \
+                from None
+        with np.errstate(all="ignore"):
+            v = np.broadcast_to(np.asarray(sympy.lambdify(tsym, e, "numpy")(t), dtype=float),
+                                t.shape)
+        if not np.all(np.isfinite(v)):
+            raise ConfigError(sk, f"{ex!r} is not finite on the whole time span.")
+        cols.append(v)
+    return np.column_stack(cols) if cols else np.zeros((t.size, 0))
+
+
+def noise_vector(noise: Any, model: Model, key: str) -> np.ndarray:
+    """The noise standard deviation of each output; shape (r,)."""
+    if isinstance(noise, Mapping):
+        check_names_in(noise, model.output_names, key, "output")
+        return np.array([float(noise.get(o, 0.0)) for o in model.output_names])
+    return np.full(model.n_outputs, float(noise))
+
+
+def check_names_in(mapping: Mapping[str, Any], known: Sequence[str], key: str,
+                   what: str) -> None:
+    """Every key of ``mapping`` is a ``what`` of the model (did you mean otherwise)."""
+    check_list_in(list(mapping), known, key, what)
+
+
+def check_list_in(names: Sequence[str], known: Sequence[str], key: str, what: str) -> None:
+    """Every name is a ``what`` of the model, none twice."""
+    for nm in names:
+        if nm not in known:
+            raise ConfigError(key, f"unknown {what} {nm!r}{suggest(nm, known)}; the model's "
+                                   f"{what}s are {list(known)}.")
+    dup = sorted({n for n in names if list(names).count(n) > 1})
+    if dup:
+        raise ConfigError(key, f"repeats {dup}.")
