@@ -167,6 +167,8 @@ def _case_alias(t: dict[str, Any], key: str) -> dict[str, Any]:
 
 def resolve_model(raw: Any, base: Path) -> dict[str, Any]:
     """The resolved ``[model]`` table of one of the three kinds."""
+    if isinstance(raw, Mapping) and raw.get("kind") == "statespace" and "statespace" not in raw:
+        raw = _legacy_statespace(dict(raw))
     m = _case_alias(_table(raw, "model", _MODEL_KEYS), "model")
     kind = m.get("kind")
     if kind is None:
@@ -185,8 +187,6 @@ def resolve_model(raw: Any, base: Path) -> dict[str, Any]:
     if kind not in _MODEL_KINDS:
         raise ConfigError("model.kind", f"must be one of {list(_MODEL_KINDS)}, got {kind!r}"
                                         f"{suggest(kind, _MODEL_KINDS)}.")
-    if kind == "statespace" and "statespace" not in m:
-        m = _legacy_statespace(m)
     allowed = _MODEL_KINDS[kind]
     for k in m:
         if k not in allowed:

@@ -463,10 +463,12 @@ class Sweep(Table):
     @model_validator(mode="before")
     @classmethod
     def _grid(cls, data: Any) -> Any:
-        if isinstance(data, dict) and "grid" not in data:
+        if not isinstance(data, dict) or set(data) - set(cls.model_fields):
+            return data  # an unknown key is the problem to report
+        if "grid" not in data:
             raise fail("is required: a table of key paths and their values, e.g. "
                        "\"estimate.guess.be\" = [5, 20, 40].", "grid")
-        if isinstance(data, dict) and data["grid"] == {}:
+        if data["grid"] == {}:
             raise fail("is empty.", "grid")
         return data
 
