@@ -13,6 +13,7 @@ model) are checked where the model is built, :mod:`lftid.config.build`.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
@@ -148,6 +149,7 @@ class CaseModel(Table):
     name: Str | None = None
 
 
+@functools.cache
 def case_options(name: str) -> type[Table]:
     """The ``[model.options]`` table of the case ``name``: its options and defaults."""
     fields = {k: (Bool if isinstance(d, bool) else Number, d)
