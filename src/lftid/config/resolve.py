@@ -56,7 +56,8 @@ _MODEL_KINDS = {"benchmark": ("kind", "benchmark", "options", "name"),
                 "statespace": ("kind", "statespace", "name"),
                 "lft": ("kind", "name", "file", "matrices", "parameters", "nonlinearity",
                         "states", "inputs", "outputs", "constants", "theta")}
-#: Keys of a state-space model that lftid before 0.x wrote into [model] itself.
+#: Keys of a state-space model that lftid wrote into [model] itself before they moved
+#: into [model.statespace] (resolved configurations of older results).
 _LEGACY_STATESPACE = ("rhs", "outputs", "states", "inputs", "parameters", "constants",
                       "definitions", "time")
 
