@@ -102,9 +102,9 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: A ratchet: a module listed here must still break the rule (remove it when
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
-    "size": {"config.py"},
-    "functions": {"config.py", "io/data.py"},
-    "imports": {"config.py"},
+    "size": set(),
+    "functions": {"io/data.py"},
+    "imports": set(),
     "layers": set(),
 }
 
