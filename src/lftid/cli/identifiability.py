@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import click
 
 from ..analysis.identifiability import SimulationFailedError, sensitivity
-from ..analysis.sections import SectionError, check_call
+from ..analysis.sections import check_call
 from ..io.jsonable import to_jsonable
 from ..io.results import describe_record, save_result
 from .inputs import build, load, out_dir
@@ -37,8 +35,7 @@ def identifiability(config: str, out: Path | None, as_json: bool, quiet: bool,
     cfg = load(config)
     exp = build(cfg)
     folder = out_dir(out, cfg, "identifiability")
-    params, kwargs = _arguments(exp.model, exp.estimate_options,
-                                cfg.data.get("identifiability") or {})
+    params, kwargs = exp.sensitivity_arguments(sensitivity)
     records = list(exp.records)
     check_call(sensitivity, "identifiability.options", exp.model, records, params, **kwargs)
     with io.bar(total=1, unit="analysis", desc="lftid identifiability") as bar:
@@ -56,41 +53,3 @@ def identifiability(config: str, out: Path | None, as_json: bool, quiet: bool,
     io.say(f"result: {folder}")
     io.result({"command": "identifiability", "out": str(folder), "result": payload})
     return EXIT_OK
-
-
-def _arguments(model: Any, est: Mapping[str, Any],
-               sec: Mapping[str, Any]) -> tuple[dict[str, float], dict[str, Any]]:
-    """Parameters and keyword arguments of :func:`lftid.sensitivity` from the sections.
-
-    Names are checked here, so that a wrong one is reported with its key.
-    """
-    def where(name: str) -> str:
-        return f"identifiability.{name}" if name in sec else f"estimate.{name}"
-
-    free = sec.get("free", est["free"])
-    estimate_x0 = sec.get("estimate_x0", est["estimate_x0"])
-    _check_names(free, model.parameter_names, where("free"), "parameter")
-    chosen: list[str] = []
-    if isinstance(estimate_x0, str):
-        chosen = [] if estimate_x0 == "none" else list(model.state_names) \
-            if estimate_x0 in ("all", "auto") else [estimate_x0]
-    else:
-        for item in estimate_x0:
-            chosen += [item] if isinstance(item, str) else list(item)
-    _check_names(chosen, model.state_names, where("estimate_x0"), "state")
-    if not chosen and free is not None and not free:
-        raise SectionError(where("free"), "nothing to tabulate: no free parameter and no "
-                                          "initial state (estimate_x0).")
-    kwargs: dict[str, Any] = {"x0": sec.get("x0", est["x0"]), "free": free,
-                              "estimate_x0": estimate_x0, "refine": est["refine"]}
-    if est.get("max_step") is not None:
-        kwargs["max_step"] = est["max_step"]
-    kwargs.update(sec.get("options") or {})
-    return {**est["guess"], **sec.get("params", {})}, kwargs
-
-
-def _check_names(names: Sequence[str] | None, known: Sequence[str], key: str,
-                 what: str) -> None:
-    for name in names or ():
-        if name not in known:
-            raise SectionError(key, f"unknown {what} {name!r}; the model's are {list(known)}.")

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.identifiability import SensitivityTable, sensitivity
+from ..analysis.identifiability import sensitivity
 from ..estimation import estimate
 from ..models.base import Model
 from ..record import Record
@@ -152,7 +152,13 @@ class Experiment:
         sec = self.config.get("identifiability") or {}
         est = self.estimate_options
         params = {**est["guess"], **sec.get("params", {})}
-        kwargs: dict[str, Any] = {"x0": sec.get("x0", est["x0"]), "refine": est["refine"]}
+        free, states = self.identifiability_components()
+        if not free and not states:
+            raise ConfigError("identifiability.free" if "free" in sec else "estimate.free",
+                              "nothing to tabulate: no free parameter and no initial state "
+                              "(estimate_x0).")
+        kwargs: dict[str, Any] = {"x0": sec.get("x0", est["x0"]), "free": free,
+                                  "estimate_x0": states, "refine": est["refine"]}
         if "max_step" in est:
             kwargs["max_step"] = est["max_step"]
         accepted = _keywords(fn)
@@ -173,20 +179,7 @@ class Experiment:
         among themselves.
         """
         params, kwargs = self.sensitivity_arguments(fn)
-        table = fn(self.model, list(self.records), params, **kwargs)
-        wanted = set().union(*self.identifiability_components())
-        return restrict(table, wanted) if isinstance(table, SensitivityTable) else table
-
-
-def restrict(table: SensitivityTable, labels: set[str]) -> SensitivityTable:
-    """The columns of ``table`` named in ``labels``, ranked again among themselves."""
-    keep = [i for i, lab in enumerate(table.labels) if lab in labels]
-    norms = table.sup_norms[keep]
-    return SensitivityTable(
-        labels=[table.labels[i] for i in keep], kinds=[table.kinds[i] for i in keep],
-        sup_norms=norms, Yz=[Y[..., keep] for Y in table.Yz],
-        order=np.argsort(-norms, kind="stable"),
-        unobservable=[u for u in table.unobservable if u in labels])
+        return fn(self.model, list(self.records), params, **kwargs)
 
 
 def _keywords(fn: Callable[..., Any]) -> set[str] | None:

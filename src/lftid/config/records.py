@@ -70,7 +70,7 @@ def _case_record(spec: Mapping[str, Any], key: str) -> Record:
 
 def _simulated(rs: Mapping[str, Any], model: Model, rec: Record, key: str) -> Record:
     try:
-        sim = simulate(model, rs["params"], rs["x0"], rec, method=rs["method"],
+        sim = simulate(model, rs["params"], rs["x0"], rec, integrator=rs["method"],
                        refine=rs["refine"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(key, str(exc)) from None
