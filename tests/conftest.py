@@ -7,9 +7,17 @@ command line, result-folder, report and sweep tests configure.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import pytest
+from hypothesis import settings
+
+# On CI the property tests draw the same examples every run, so that a
+# submission's result does not depend on the draw; locally they explore.
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 _CUBIC = """
 [model]

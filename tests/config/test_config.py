@@ -483,3 +483,10 @@ def test_bad_aid_table_names_the_key(tmp_path):
     path = _cubic_example_with(tmp_path, "damping = { shrink = 3.0 }")
     with pytest.raises(ConfigError, match=r"estimate\.damping"):
         load_config(path)
+
+
+def test_a_record_case_that_is_not_a_string_is_bad_input(tmp_path):
+    # found by the fuzz test: `benchmark = []` in a record raised TypeError (unhashable)
+    text = ('[model]\nbenchmark = "cubic_damper"\n[[record]]\nbenchmark = []\n')
+    with pytest.raises(ConfigError, match=r"record\[0\]\.benchmark"):
+        parse_config(text, base_dir=tmp_path).build()

@@ -333,7 +333,7 @@ def resolve_record(raw: Any, key: str, base: Path) -> dict[str, Any]:
 
 def _resolve_case_record(t: dict[str, Any], key: str, base: Path) -> dict[str, Any]:
     name = t["benchmark"]
-    if name not in CASES:
+    if not isinstance(name, str) or name not in CASES:
         raise ConfigError(f"{key}.benchmark", f"must be one of {list(CASES)}, got {name!r}"
                                               f"{suggest(name, CASES)}.")
     if CASES[name].simulated_record is None:
