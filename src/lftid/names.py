@@ -9,7 +9,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable, Sequence
 
-__all__ = ["check_names", "default_names", "suggest"]
+__all__ = ["KeyedError", "check_names", "default_names", "suggest"]
 
 
 def default_names(prefix: str, count: int) -> tuple[str, ...]:
@@ -54,3 +54,23 @@ def suggest(name: object, known: Iterable[object]) -> str:
     """``" (did you mean 'x'?)"`` for the known name closest to `name`, or ``""``."""
     match = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)
     return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+class KeyedError(ValueError):
+    """Bad input at a key path of a configuration (``record[0].file: ...``).
+
+    The base of the configuration's and the analyses' input errors, which
+    the command line reports as one line with exit code 2.
+
+    Attributes
+    ----------
+    key : str
+        The key path at fault (empty for the input as a whole).
+    problem : str
+        What is wrong, in words.
+    """
+
+    def __init__(self, key: str, problem: str):
+        self.key = key
+        self.problem = problem
+        super().__init__(f"{key}: {problem}" if key else problem)

@@ -11,10 +11,12 @@ import inspect
 from collections.abc import Callable
 from typing import Any
 
+from ..names import KeyedError
+
 __all__ = ["SectionError", "check_call"]
 
 
-class SectionError(ValueError):
+class SectionError(KeyedError):
     """A section of the configuration that the analysis cannot use (bad input).
 
     Attributes
@@ -24,11 +26,6 @@ class SectionError(ValueError):
     problem : str
         What is wrong, in words.
     """
-
-    def __init__(self, key: str, problem: str):
-        self.key = key
-        self.problem = problem
-        super().__init__(f"{key}: {problem}" if key else problem)
 
 
 def check_call(fn: Callable[..., Any], key: str, *args: Any, **kwargs: Any) -> None:

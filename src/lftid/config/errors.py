@@ -19,12 +19,12 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from ..names import suggest
+from ..names import KeyedError, suggest
 
 __all__ = ["ConfigError", "from_validation", "join", "kind_of", "quote"]
 
 
-class ConfigError(ValueError):
+class ConfigError(KeyedError):
     """An invalid experiment configuration.
 
     Attributes
@@ -35,11 +35,6 @@ class ConfigError(ValueError):
     problem : str
         What is wrong, in words.
     """
-
-    def __init__(self, key: str, problem: str):
-        self.key = key
-        self.problem = problem
-        super().__init__(f"{key}: {problem}" if key else problem)
 
 
 def kind_of(v: Any) -> str:
