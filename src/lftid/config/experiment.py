@@ -81,7 +81,7 @@ class Experiment:
         opts = self.simulate_options
         check_complete(opts["params"], self.model.parameter_names, "simulate.params")
         return [simulate(self.model, opts["params"], opts["x0"][r], rec,
-                         method=opts["method"], refine=opts["refine"])
+                         integrator=opts["method"], refine=opts["refine"])
                 for r, rec in enumerate(self.records)]
 
     def simulated_records(self, simulations: Sequence[Any]) -> list[Record | None]:
