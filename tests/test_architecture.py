@@ -103,7 +103,7 @@ IDS = [str(p.relative_to(SRC)) for p in MODULES]
 #: mended) and no other module may.
 KNOWN: dict[str, set[str]] = {
     "size": set(),
-    "functions": {"io/data.py"},
+    "functions": set(),
     "imports": set(),
     "layers": set(),
 }

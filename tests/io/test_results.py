@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import shutil
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lftid.cli import cli
 from lftid.config import load_config, parse_config
 from lftid.estimation.result import Estimate
 from lftid.io.results import (
@@ -146,3 +150,22 @@ def test_fuzz_result_files(tmp_path, data):
     assert res.kind in ("estimate", "simulate", "sweep", "identifiability", "flutter")
     if res.kind == "estimate":
         assert isinstance(res.estimate, Estimate)
+
+
+def test_a_result_folder_written_before_the_restructuring_still_loads(tmp_path):
+    """`data/result_v0.1_cubic`: `lftid estimate examples/cubic_damper.toml` by the code of
+    commit bdd1f60 (before the configuration, estimation and command-line packages)."""
+    old = Path(__file__).with_name("data") / "result_v0.1_cubic"
+    res = load_result(old)
+    assert res.kind == "estimate"
+    est = res.estimate
+    assert est.converged and est.params["k"] == pytest.approx(4.0, rel=1e-2)
+    assert all(str(f) for f in est.flags)  # flags written as plain text
+    # its saved configuration loads and builds the same experiment
+    cfg = parse_config((old / "config.toml").read_text(), base_dir=old)
+    assert cfg.build().model.state_names == ("pos", "vel")
+    # and a report of it can be written
+    shutil.copytree(old, tmp_path / "old")
+    out = CliRunner().invoke(cli, ["report", str(tmp_path / "old")], catch_exceptions=False)
+    assert out.exit_code == 0, out.output
+    assert (tmp_path / "old" / "report.html").is_file()

@@ -286,69 +286,103 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
     p = table.path
     in_map = _mapping(inputs, "inputs", p)
     out_map = _mapping(outputs, "outputs", p)
-
-    if time is None:
-        time = next((n for n in _TIME_NAMES if n in table.channels), None)
-        if time is None:
-            if table.columns and table.format == "table":
-                time = 0
-            else:
-                raise DataError(f"{p}: no time channel: none of {list(_TIME_NAMES)} is in the "
-                                f"file; name it with `time` (the file holds "
-                                f"{_listing(table.names)}).")
+    time = _time_channel(table, time)
     t, t_unit = table.get(time, f"time channel {time!r}")
     t = np.asarray(t, dtype=float)
-    N = t.size
-    unit_map: dict[str, str] = {}
-    if t_unit:
-        unit_map["t"] = t_unit
-
-    def channel(signal: str, ref: ChannelRef, kind: str) -> np.ndarray:
-        arr, unit = table.get(ref, f"{kind} {signal!r} (channel {ref!r})")
-        if arr.shape[0] != N:
-            raise DataError(f"{p}: {kind} {signal!r} (channel {ref!r}) has {arr.shape[0]} "
-                            f"samples; the time channel {time!r} has {N}.")
-        if unit:
-            unit_map[signal] = unit
-        return np.asarray(arr, dtype=float)
-
-    u_cols = [channel(s, r, "input") for s, r in in_map.items()]
-    y_cols = [channel(s, r, "output") for s, r in out_map.items()]
-
+    unit_map: dict[str, str] = {"t": t_unit} if t_unit else {}
+    u_cols = [_channel(table, s, r, "input", time, t.size, unit_map) for s, r in in_map.items()]
+    y_cols = [_channel(table, s, r, "output", time, t.size, unit_map)
+              for s, r in out_map.items()]
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         raise DataError(f"{p}: the time channel {time!r} has a non-finite value "
                         f"({t[bad[0]]!r}) at {table.where(int(bad[0]))}.")
-    if window is not None:
-        lo, hi = (float(v) for v in window)
-        keep = (t >= lo) & (t <= hi)
-        first = int(np.argmax(keep)) if keep.any() else 0
-        t = t[keep]
-        u_cols = [c[keep] for c in u_cols]
-        y_cols = [c[keep] for c in y_cols]
-        row_offset = first
+    t, u_cols, y_cols, row_offset = _windowed(p, t, u_cols, y_cols, window)
+    _check_increasing(table, time, t, row_offset)
+    _check_inputs(table, in_map, u_cols, t, row_offset)
+    _check_outputs(table, out_map, y_cols, t, row_offset, missing)
+    unit_map.update({str(k): str(v) for k, v in (units or {}).items()})
+    u = np.column_stack(u_cols) if u_cols else None
+    y = np.column_stack(y_cols) if y_cols else None
+    try:
+        return Record(t, u, y, inputs=list(in_map) or None, outputs=list(out_map) or None,
+                      interpolation=interpolation, missing=missing, units=unit_map,
+                      name=name or p.name)
+    except (TypeError, ValueError) as exc:
+        # Everything above should have caught it; keep the promise of one error kind.
+        raise DataError(f"{p}: {exc}") from None
+
+
+def _time_channel(table: ChannelTable, time: ChannelRef | None) -> ChannelRef:
+    """The time channel given, else the first of the usual names, else a table's column 0."""
+    if time is not None:
+        return time
+    found = next((n for n in _TIME_NAMES if n in table.channels), None)
+    if found is not None:
+        return found
+    if table.columns and table.format == "table":
+        return 0
+    raise DataError(f"{table.path}: no time channel: none of {list(_TIME_NAMES)} is in the "
+                    f"file; name it with `time` (the file holds {_listing(table.names)}).")
+
+
+def _channel(table: ChannelTable, signal: str, ref: ChannelRef, kind: str,
+             time: ChannelRef, n: int, unit_map: dict[str, str]) -> np.ndarray:
+    """One input or output channel, as long as the time channel; its unit into ``unit_map``."""
+    arr, unit = table.get(ref, f"{kind} {signal!r} (channel {ref!r})")
+    if arr.shape[0] != n:
+        raise DataError(f"{table.path}: {kind} {signal!r} (channel {ref!r}) has {arr.shape[0]} "
+                        f"samples; the time channel {time!r} has {n}.")
+    if unit:
+        unit_map[signal] = unit
+    return np.asarray(arr, dtype=float)
+
+
+def _windowed(p: Path, t: np.ndarray, u_cols: list[np.ndarray], y_cols: list[np.ndarray],
+              window: tuple[float, float] | None
+              ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray], int]:
+    """The samples within ``window`` and the file row of the first one kept."""
+    if window is None:
         if t.size < 2:
-            raise DataError(f"{p}: the window [{lo:g}, {hi:g}] s keeps {t.size} samples; a "
-                            "record needs at least 2.")
-    else:
-        row_offset = 0
-        if N < 2:
-            raise DataError(f"{p}: {N} samples; a record needs at least 2.")
+            raise DataError(f"{p}: {t.size} samples; a record needs at least 2.")
+        return t, u_cols, y_cols, 0
+    lo, hi = (float(v) for v in window)
+    keep = (t >= lo) & (t <= hi)
+    first = int(np.argmax(keep)) if keep.any() else 0
+    if keep.sum() < 2:
+        raise DataError(f"{p}: the window [{lo:g}, {hi:g}] s keeps {int(keep.sum())} samples; "
+                        "a record needs at least 2.")
+    return t[keep], [c[keep] for c in u_cols], [c[keep] for c in y_cols], first
+
+
+def _check_increasing(table: ChannelTable, time: ChannelRef, t: np.ndarray,
+                      row_offset: int) -> None:
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         i = int(bad[0])
         kind = "duplicated" if dt[i] == 0 else "decreasing"
-        raise DataError(f"{p}: the time channel {time!r} is not strictly increasing: it is "
-                        f"{kind} at {table.where(row_offset + i + 1)} (t = {t[i]!r} then "
+        raise DataError(f"{table.path}: the time channel {time!r} is not strictly increasing: "
+                        f"it is {kind} at {table.where(row_offset + i + 1)} (t = {t[i]!r} then "
                         f"{t[i + 1]!r} s).")
+
+
+def _check_inputs(table: ChannelTable, in_map: Mapping[str, ChannelRef], u_cols: list[np.ndarray],
+                  t: np.ndarray, row_offset: int) -> None:
     for (signal, ref), col in zip(in_map.items(), u_cols, strict=True):
         bad = np.flatnonzero(~np.isfinite(col))
         if bad.size:
             i = int(bad[0])
-            raise DataError(f"{p}: input {signal!r} (channel {ref!r}) has a non-finite sample "
-                            f"({col[i]!r}) at {table.where(row_offset + i)}, t = {t[i]:g} s; "
-                            "inputs cannot be missing (missing = 'drop' applies to outputs).")
+            raise DataError(f"{table.path}: input {signal!r} (channel {ref!r}) has a non-finite "
+                            f"sample ({col[i]!r}) at {table.where(row_offset + i)}, t = "
+                            f"{t[i]:g} s; inputs cannot be missing (missing = 'drop' applies "
+                            "to outputs).")
+
+
+def _check_outputs(table: ChannelTable, out_map: Mapping[str, ChannelRef],
+                   y_cols: list[np.ndarray], t: np.ndarray, row_offset: int,
+                   missing: str) -> None:
+    p = table.path
     for (signal, ref), col in zip(out_map.items(), y_cols, strict=True):
         bad = np.flatnonzero(np.isinf(col))
         if bad.size:
@@ -364,16 +398,6 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
                             "samples out of the cost.")
         if bad.size == col.size:
             raise DataError(f"{p}: output {signal!r} (channel {ref!r}) has no valid sample.")
-    unit_map.update({str(k): str(v) for k, v in (units or {}).items()})
-    u = np.column_stack(u_cols) if u_cols else None
-    y = np.column_stack(y_cols) if y_cols else None
-    try:
-        return Record(t, u, y, inputs=list(in_map) or None, outputs=list(out_map) or None,
-                      interpolation=interpolation, missing=missing, units=unit_map,
-                      name=name or p.name)
-    except (TypeError, ValueError) as exc:
-        # Everything above should have caught it; keep the promise of one error kind.
-        raise DataError(f"{p}: {exc}") from None
 
 
 def save_csv(path: str | os.PathLike, record: Record, y: np.ndarray | None = None,
