@@ -27,7 +27,7 @@ import pytest
 
 from lftid import Record, estimate, simulate
 from lftid.cases.cubic_damper import CUBIC_DAMPER_X0, cubic_damper
-from lftid.cases.generic_uav import generic_uav
+from lftid.cases.generic_uav import generic_uav, uav_paper_data
 from lftid.cases.hfb320 import HFB320_START, HFB320_X0, hfb320_model, load_hfb320
 from lftid.estimation.globalization import Blend, Continuation
 
@@ -77,11 +77,8 @@ def _uav():
     uav = generic_uav()
     m, truth = uav.lft, uav.true_parameters
 
-    def step(t):
-        return Record(t, np.full((t.size, 1), 0.1), inputs=["uac"])
-
-    x0 = 0.02 * simulate(m, truth, None, step(np.linspace(0, 0.01, 21))).x[-1]
-    data = simulate(m, truth, x0, step(np.linspace(0, 0.05, 101))).to_record()
+    x0, sim = uav_paper_data(uav)
+    data = sim.to_record()
     guess = {"th1": 0.8 * truth["th1"], "th2": 0.8 * truth["th2"], "be": 0.3 * truth["be"]}
     return m, data, guess, dict(x0=x0, estimate_x0=[], max_steps=30)
 

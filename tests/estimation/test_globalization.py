@@ -5,6 +5,7 @@ import pytest
 
 from lftid import Record, estimate, simulate
 from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE, CUBIC_DAMPER_X0, cubic_damper
+from lftid.cases.generic_uav import generic_uav, uav_paper_data
 from lftid.estimation.globalization import Backtracking, Blend, Continuation, Segments
 
 AIDS = {
@@ -51,16 +52,11 @@ def test_a_plain_step_within_the_tolerance_converges_although_its_merit_rises():
     10 N m s^3, where the last tangent-hyperbolas step changed be by 2e-8 and raised
     the re-simulated J/N from 3.6109e-22 to 3.6122e-22.
     """
-    from lftid.cases.generic_uav import generic_uav
-
     uav = generic_uav()
     m, truth = uav.lft, uav.true_parameters
 
-    def step(t):
-        return Record(t, np.full((t.size, 1), 0.1), inputs=["uac"])
-
-    x0 = 0.02 * simulate(m, truth, None, step(np.linspace(0, 0.01, 21))).x[-1]
-    data = simulate(m, truth, x0, step(np.linspace(0, 0.05, 101))).to_record()
+    x0, sim = uav_paper_data(uav)
+    data = sim.to_record()
     guess = {"th1": 0.8046 * truth["th1"], "th2": 0.8046 * truth["th2"], "be": 0.3 * truth["be"]}
     opts = dict(x0=x0, estimate_x0=[], method="tangent-hyperbolas", max_steps=50, tol=1e-3)
     plain = estimate(m, data, guess, **opts)

@@ -59,6 +59,7 @@ number) and :mod:`.model` (the assembled model and its flutter analysis).
 from __future__ import annotations
 
 from .aero import uav_aerodynamics, uav_rfa, uav_strip_theory
+from .data import uav_paper_data, uav_step
 from .design import (
     MODE_DESCRIPTIONS,
     PAPER_MODE_NAMES,
@@ -95,7 +96,9 @@ __all__ = [
     "uav_mass_properties",
     "uav_mode_table",
     "uav_modes",
+    "uav_paper_data",
     "uav_rfa",
+    "uav_step",
     "uav_strip_theory",
     "uav_structure",
 ]

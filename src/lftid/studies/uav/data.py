@@ -6,9 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from lftid.cases.generic_uav import GenericUAV
+from lftid.cases.generic_uav import GenericUAV, uav_paper_data, uav_step
 from lftid.record import Record
-from lftid.simulate import simulate
 
 from . import figures
 from .paper import PAPER_MEAN_SQUARE
@@ -17,28 +16,19 @@ from .state import _Study
 
 def _step_record(t: np.ndarray) -> Record:
     """The actuator step of 0.1 rad on the time grid ``t`` [s] (input ``uac``)."""
-    return Record(t, np.full((t.size, 1), 0.1), inputs=["uac"])
+    return uav_step(t)
 
 
 def _hinge_rotation(uav: GenericUAV, sim: Any) -> tuple[np.ndarray, str]:
     """The aileron rotation relative to the wing [rad] along a simulation."""
-    fn = getattr(uav, "hinge_rotation", None)
-    if callable(fn):
-        return np.asarray(fn(sim.x)), "aileron rotation relative to the wing [rad]"
-    # Older model versions: integrate the damper's input p (eq. 46), from zero.
-    p = np.asarray(sim.p)[:, 0]
-    rot = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(sim.t))])
-    return rot, "aileron rotation relative to the wing, from its initial value [rad]"
+    return np.asarray(uav.hinge_rotation(sim.x)), "aileron rotation relative to the wing [rad]"
 
 
 def _data(st: _Study) -> None:
     """Stage 2: the record, 101 samples of 0-0.05 s from ``x0 = 0.02 x(0.01)``; Figs. 7-8."""
     m = st.uav.lft
-    t01 = np.linspace(0.0, 0.01, 21)
-    x001 = simulate(m, st.truth, None, _step_record(t01)).x[-1]
-    st.x0_true = 0.02 * x001
-    t = np.linspace(0.0, 0.05, 101)
-    sim = simulate(m, st.truth, st.x0_true, _step_record(t))
+    st.x0_true, sim = uav_paper_data(st.uav)
+    t = sim.t
     st.record = sim.to_record()
     ms = float(np.mean(sim.y[:, 0] ** 2))
     rot, _ = _hinge_rotation(st.uav, sim)
