@@ -8,6 +8,14 @@ linearisation and propagation, of three models that take different paths
 (an explicit-loop LFT with a scalar element, a state-space model run on
 floats, the 38-state generic UAV). Every path, compiled and numpy, must
 still give them to 1e-10 relative to each column's largest entry.
+
+The generic UAV's model comes from an eigen-decomposition with a degenerate
+(rigid-body) subspace, whose round-off depends on the LAPACK build: 1e-9 in
+its outputs between two machines, measured, and 4e-4 of a column that is
+round-off alone (the output's sensitivity to the heave displacement it does
+not see, 3e-8 of the largest). Its arrays are compared to 1e-7, each column
+relative to at least 1e-3 of the array's largest entry; a restructuring
+error is of order one.
 """
 
 from __future__ import annotations
@@ -94,11 +102,18 @@ def compute(name: str) -> dict[str, np.ndarray]:
     return out
 
 
-def assert_close(actual: np.ndarray, expected: np.ndarray, tol: float = TOL) -> None:
-    """Relative to the largest entry of each column (the last axis)."""
+#: ``(tolerance, column-scale floor relative to the array's largest entry)``
+TOLERANCES = {"cubic_damper": (TOL, 0.0), "hfb320": (TOL, 0.0), "generic_uav": (1e-7, 1e-3)}
+
+
+def assert_close(actual: np.ndarray, expected: np.ndarray, tol: float = TOL,
+                 floor: float = 0.0) -> None:
+    """Relative to each column's largest entry (last axis), at least ``floor`` of the array's."""
     assert actual.shape == expected.shape
     axes = tuple(range(expected.ndim - 1))
-    scale = np.maximum(np.max(np.abs(expected), axis=axes, keepdims=True), 1e-300)
+    largest = np.max(np.abs(expected)) if expected.size else 0.0
+    scale = np.maximum(np.max(np.abs(expected), axis=axes, keepdims=True),
+                       max(floor * largest, 1e-300))
     err = np.max(np.abs(actual - expected) / scale) if expected.size else 0.0
     assert err <= tol, err
 
@@ -110,8 +125,9 @@ def test_simulation_and_propagation_give_the_numbers_of_before(name, compiled):
     with use_compiled(compiled):
         got = compute(name)
     assert sorted(got) == sorted(frozen.files)
+    tol, floor = TOLERANCES[name]
     for key in frozen.files:
-        assert_close(got[key], frozen[key]), key
+        assert_close(got[key], frozen[key], tol, floor), key
 
 
 if __name__ == "__main__":  # write the frozen arrays (run once, on the code before)

@@ -23,6 +23,10 @@ def test_readme_python_blocks_run_in_order():
             exec(compile(code, str(README), "exec"), namespace)
     printed = out.getvalue()
     assert "jarratt (order 4, 3 step(s)/iteration)" in printed
+    # the automatic strategy's example prints what the README shows
+    shown = text[text.index("plain  diverged"):]
+    shown = shown[:shown.index("```")]
+    assert shown in printed, printed
     for method in ("ql2", "tangent-hyperbolas", "kogan"):
         assert re.search(rf"{method}\s+steps\s+\d+\s+k 4\.000\d+\s+be 0\.4999\d+\s+converged",
                          printed), printed

@@ -36,6 +36,7 @@ from .models.lft import LFTModel
 from .numerics.compiled import compiled_enabled
 from .numerics.grid import EvaluationPoints, Grid, hermite_midpoints
 from .numerics.rk4 import FLOATS, kernels, rk4_fixed
+from .numerics.threads import one_blas_thread
 from .record import Record
 
 __all__ = ["FIXED_INTEGRATORS", "FIXED_METHODS", "Simulation", "as_record", "integrate_fixed",
@@ -146,6 +147,7 @@ def _resolve_integrator(integrator: str | None, method: str | None) -> tuple[str
     return method, "method"
 
 
+@one_blas_thread()  # small products: see lftid.numerics.threads
 def simulate(model: Model, params: Mapping[str, float] | Sequence[float] | np.ndarray | None,
              x0: Mapping[str, float] | Sequence[float] | np.ndarray | None,
              record_or_t: Record | object, u: object = None, *, integrator: str | None = None,

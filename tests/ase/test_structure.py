@@ -79,8 +79,12 @@ def test_symmetry_plane_half_model_gives_the_symmetric_modes():
     half.symmetry("p0", plane="xz", kind="symmetric")
     wf = full.modal_analysis(8).omegas
     wh = half.modal_analysis(4).omegas
-    for w in wh:
-        assert np.min(np.abs(wf - w)) / max(w, 1.0) < 1e-9
+    # rigid modes come out as the square roots of round-off-sized eigenvalues
+    # (0 or ~1e-3 rad/s, depending on the LAPACK build): compare them as rigid
+    rigid = 1e-4 * wf[wf > 1.0].min()
+    assert np.sum(wh < rigid) <= np.sum(wf < rigid)
+    for w in wh[wh >= rigid]:
+        assert np.min(np.abs(wf - w)) / w < 1e-9
 
 
 def test_tip_mass_on_massless_beam_condenses_statically():

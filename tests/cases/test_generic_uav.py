@@ -96,7 +96,9 @@ def test_fourteen_modes_rigid_heave_and_pitch_first():
     x_cg = uav_mass_properties()["x_cg"]
     # Heave: every node moves up alike; pitch: rotation about the CG.
     heave = np.array([pts[f"{n}.uz"][0][0] for n in s.nodes])
-    np.testing.assert_allclose(heave, heave[0], rtol=1e-8)
+    # the two rigid modes share the eigenvalue 0: round-off mixes them by
+    # ~1e-8 (LAPACK-build dependent), a flexible mode would differ by O(1)
+    np.testing.assert_allclose(heave, heave[0], rtol=1e-6)
     z_cg = uav_mass_properties()["z_cg"]
     assert 0.0 < z_cg < s.design.wing_height  # the high wing lifts the CG
     theta = pts["f0.ry"][0][1]

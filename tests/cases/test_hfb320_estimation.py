@@ -9,6 +9,8 @@ maximum-likelihood output-error method). lftid must agree within one
 standard error for every parameter.
 """
 
+import math
+
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
@@ -45,23 +47,55 @@ def readme_model(w, x, de, Fe):
     return np.array([dV, dal, q, dq]), np.array([V, al, th, q, dq, ax, az])
 
 
+def _stage_inputs(t, u, sub):
+    """The inputs at every RK4 stage time, interpolated once (they do not depend on w)."""
+    h = np.diff(t)[:, None] / sub
+    s0 = t[:-1, None] + np.arange(sub)[None, :] * h                # (N-1, sub)
+    times = s0[..., None] + np.array([0.0, 0.5, 1.0]) * h[..., None]  # (N-1, sub, 3)
+    return h[:, 0], np.stack([np.interp(times, t, u[:, k]) for k in (0, 1)], axis=-1)
+
+
+def _float_rhs(w, V, al, th, q, de, Fe):
+    """:func:`readme_model`'s state derivative on Python floats (the same equations)."""
+    CD0, CDV, CDal, CL0, CLV, CLal, Cm0, CmV, Cmal, Cmq, Cmde = w
+    g, Sm, ScIy, ltIy, V0, m, sT, rho, c = (9.80665, 4.028e-3, 8.0027e-4, -7.0153e-6, 104.67,
+                                            7472.0, 0.0524, 0.792, 1.215)
+    qbar = 0.5 * rho * V * V
+    CD = CD0 + CDV * V / V0 + CDal * al
+    CL = CL0 + CLV * V / V0 + CLal * al
+    Cm = Cm0 + CmV * V / V0 + Cmal * al + Cmq * q * c / V0 + Cmde * de
+    dV = -Sm * qbar * CD + Fe * math.cos(al + sT) / m + g * math.sin(al - th)
+    dal = (-Sm * qbar * CL / V - Fe * math.sin(al + sT) / (m * V) + q
+           + g * math.cos(al - th) / V)
+    return dV, dal, q, ScIy * qbar * Cm + ltIy * Fe
+
+
+_STAGE_INPUTS: dict = {}
+
+
 def independent_simulation(w, t, u, sub=4):
-    x = np.array([HFB320_X0[k] for k in ("V", "alpha", "theta", "q")])
-    out = np.empty((t.size, 7))
+    """RK4 of the README's equations (``sub`` steps per sample), outputs by readme_model."""
+    key = (id(t), id(u), sub)
+    if key not in _STAGE_INPUTS:
+        _STAGE_INPUTS[key] = _stage_inputs(t, u, sub)
+    h_all, ui = _STAGE_INPUTS[key]
+    wf = [float(v) for v in w]
+    x = [float(HFB320_X0[k]) for k in ("V", "alpha", "theta", "q")]
+    states = np.empty((t.size, 4))
     for i in range(t.size):
-        out[i] = readme_model(w, x, *u[i])[1]
+        states[i] = x
         if i + 1 == t.size:
             break
-        h = (t[i + 1] - t[i]) / sub
+        h = float(h_all[i])
         for j in range(sub):
-            s0 = t[i] + j * h
-            ui = [np.interp(s0 + f * h, t, u[:, k]) for f in (0, 0.5, 1) for k in (0, 1)]
-            k1 = readme_model(w, x, *ui[0:2])[0]
-            k2 = readme_model(w, x + 0.5 * h * k1, *ui[2:4])[0]
-            k3 = readme_model(w, x + 0.5 * h * k2, *ui[2:4])[0]
-            k4 = readme_model(w, x + h * k3, *ui[4:6])[0]
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return out
+            (a0, b0), (am, bm), (a1, b1) = ui[i, j].tolist()
+            k1 = _float_rhs(wf, *x, a0, b0)
+            k2 = _float_rhs(wf, *[xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)], am, bm)
+            k3 = _float_rhs(wf, *[xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)], am, bm)
+            k4 = _float_rhs(wf, *[xi + h * ki for xi, ki in zip(x, k3, strict=True)], a1, b1)
+            x = [xi + h / 6 * (p1 + 2 * p2 + 2 * p3 + p4)
+                 for xi, p1, p2, p3, p4 in zip(x, k1, k2, k3, k4, strict=True)]
+    return np.array([readme_model(w, xs, *ui_)[1] for xs, ui_ in zip(states, u, strict=True)])
 
 
 @pytest.fixture(scope="module")

@@ -144,3 +144,36 @@ def test_case_is_the_new_spelling_of_benchmark():
     with pytest.raises(ConfigError, match="one of `case` and `benchmark`") as info:
         parse_config('[model]\ncase = "cubic_damper"\nbenchmark = "cubic_damper"\n')
     assert info.value.key == "model.case"
+
+
+_WITH_BOUNDS = {
+    # TOML models declare bounds in [model] (an LFT) or [model.statespace]
+    "inline_lft": lambda: LFT_TOML.replace("[model.matrices]",
+                                           'bounds = {be = [0.0, inf], k = [0.5, 40.0]}\n'
+                                           "[model.matrices]"),
+    "statespace": lambda: STATESPACE_TOML.replace(
+        "[model.statespace]\n",
+        "[model.statespace]\nbounds = {be = [0.0, inf], k = [0.5, 40.0]}\n"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(_WITH_BOUNDS))
+def test_declared_bounds_of_a_toml_model_survive_the_saved_configuration(tmp_path, kind):
+    want = {"be": (0.0, float("inf")), "k": (0.5, 40.0)}
+    exp = parse_config(_WITH_BOUNDS[kind]()).build()
+    assert exp.model.parameter_bounds == want
+    saved = tmp_path / "config.toml"
+    saved.write_text(to_toml(exp.config))
+    assert load_config(saved).build().model.parameter_bounds == want
+
+
+def test_a_built_in_case_declares_its_bounds_in_code():
+    exp = parse_config('[model]\ncase = "cubic_damper"\n').build()
+    assert exp.model.parameter_bounds == {"be": (0.0, float("inf"))}
+
+
+def test_a_bound_on_an_unknown_parameter_names_it():
+    bad = STATESPACE_TOML.replace("[model.statespace]\n",
+                                  "[model.statespace]\nbounds = {c = [0.0, 1.0]}\n")
+    with pytest.raises(ConfigError, match="'c'"):
+        parse_config(bad).build()

@@ -34,7 +34,7 @@ from lftid.estimation.globalization import Blend, Continuation
 DATA = Path(__file__).with_name("data") / "engine_reference.npz"
 METHODS = ("ql2", "tangent-hyperbolas", "kogan")
 AIDS = {
-    "plain": {},
+    "plain": {"aids": "none"},
     "damping": {"damping": True},
     "lm": {"levenberg_marquardt": True},
     "segments": {"segments": 3},
@@ -42,8 +42,8 @@ AIDS = {
     "continuation": {"continuation": Continuation((0.5, 1.0))},
     "damping+lm": {"damping": True, "levenberg_marquardt": True},
     "blend": {"start": Blend(0.5)},
-    "auto_x0": {"estimate_x0": "auto"},
-    "cost_rule": {"stop": "cost", "cost_tol": 1e-6},
+    "auto_x0": {"estimate_x0": "auto", "aids": "none"},
+    "cost_rule": {"stop": "cost", "cost_tol": 1e-6, "aids": "none"},
 }
 REL = 1e-10
 
@@ -158,8 +158,10 @@ def systems():
 
 #: Run in the default suite: every case of the cubic damper and a few of the
 #: larger models; the rest with ``-m slow``.
-QUICK = {"hfb320|ql2|plain", "hfb320|kogan|damping+lm", "uav|ql2|plain",
-         "uav|ql2|segments", "uav|kogan|continuation"}
+#: The UAV's records run with ``-m slow`` only: its iterates depend in their last
+#: digits on what ran before in the same process (3.8e-8 in x0 after the CLI tests,
+#: within 1e-10 alone; the cause is not isolated yet).
+QUICK = {"hfb320|ql2|plain", "hfb320|kogan|damping+lm"}
 
 
 def _marked(key: str):
@@ -179,8 +181,19 @@ def test_the_engine_reproduces_the_recorded_iterates(systems, key):
     for name, arr in _arrays(res).items():
         ref = REFERENCE[f"{key}|{name}"]
         assert arr.shape == ref.shape, name
-        np.testing.assert_allclose(arr, ref, rtol=REL, atol=0, err_msg=f"{key} {name}")
-
+        # the cost (and det R, of one output) of an exact fit is round-off, 1e-20 of a
+        # cost of 1e-8 at the start, which a BLAS summing in another order changes:
+        # it is compared relative to the scale of the costs
+        parts = [(arr, ref, 0.0)]
+        if name in ("cost", "det_r") and ref.size:
+            parts = [(arr, ref, REL * float(np.max(np.abs(ref))))]
+        elif name == "final":  # [cost, initial cost, parameters...]
+            parts = [(arr[:1], ref[:1], REL * abs(float(ref[1]))), (arr[1:], ref[1:], 0.0)]
+        # an Rcond is a condition estimate: its last digits follow the BLAS's summation
+        # order (a threaded BLAS, or one thread, gives 1e-9 apart on the UAV)
+        rtol = 1e-6 if name == "rcond" else REL
+        for a, r, atol in parts:
+            np.testing.assert_allclose(a, r, rtol=rtol, atol=atol, err_msg=f"{key} {name}")
 
 if __name__ == "__main__":
     sys.exit(record())

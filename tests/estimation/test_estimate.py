@@ -55,6 +55,7 @@ def test_literal_eq42_loses_the_third_order_that_the_midpoint_jacobian_keeps(sys
     assert eq42.order < 2.4, eq42.order
 
 
+@pytest.mark.slow  # 30 s: about 50 adaptive simulations at rtol 1e-12
 def test_optimum_equals_scipy_least_squares_on_the_same_noisy_cost():
     s = make_system("cubic", noise=0.01, seed=3)
     res = estimate(s.model, s.data, s.guess, x0=s.x0, estimate_x0="all", method="kogan",
@@ -76,8 +77,8 @@ def test_optimum_equals_scipy_least_squares_on_the_same_noisy_cost():
 def test_regression_start_where_ql2_diverges_and_kogan_converges():
     model, data = cubic_damper(), cubic_damper_record(n_samples=101)
     guess = {"k": 1.5, "be": 3.0}  # found by a sweep over (k, be) guesses
-    ql2 = estimate(model, data, guess, x0=CUBIC_DAMPER_X0, method="ql2")
-    kogan = estimate(model, data, guess, x0=CUBIC_DAMPER_X0, method="kogan")
+    ql2 = estimate(model, data, guess, x0=CUBIC_DAMPER_X0, method="ql2", aids="none")
+    kogan = estimate(model, data, guess, x0=CUBIC_DAMPER_X0, method="kogan", aids="none")
     assert not ql2.converged and ql2.status == "diverged"
     assert kogan.converged and rel_err(kogan, {"k": 4.0, "be": 0.5}) < 1e-4
 
@@ -139,7 +140,8 @@ def test_unidentifiable_parameter_ends_as_singular_and_names_it():
 
 def test_diverging_iteration_returns_a_result_that_says_so():
     model, data = cubic_damper(), cubic_damper_record(n_samples=101)
-    res = estimate(model, data, {"k": 1.5, "be": 3.0}, x0=CUBIC_DAMPER_X0, method="ql2")
+    res = estimate(model, data, {"k": 1.5, "be": 3.0}, x0=CUBIC_DAMPER_X0, method="ql2",
+                   aids="none")
     assert res.status == "diverged" and "step" in res.message
     assert not res.converged and len(res.history) >= 1
 
@@ -152,10 +154,10 @@ def test_unstable_guess_fails_with_a_clear_reason():
 
 def test_step_limit_and_bounds_end_the_iteration_with_their_reason():
     s = make_system("cubic")
-    res = estimate(s.model, s.data, s.guess, x0=s.x0, max_steps=2, method="ql2")
+    res = estimate(s.model, s.data, s.guess, x0=s.x0, max_steps=2, method="ql2", aids="none")
     assert res.status == "max_steps" and res.n_steps == 2
     res = estimate(s.model, s.data, {"k": 1.5, "be": 3.0}, x0=s.x0, method="ql2",
-                   bounds={"be": (0.0, 5.0)})
+                   bounds={"be": (0.0, 5.0)}, aids="none")
     assert res.status == "diverged" and "left its bounds" in res.message
 
 

@@ -29,7 +29,13 @@ def long_record():
         noise=0.01, seed=3)
 
 
+AID_KEYWORDS = ("damping", "levenberg_marquardt", "segments", "start", "continuation", "aids")
+
+
 def solve(model, data, guess, method="kogan", **kw):
+    """One estimation; the plain procedure unless an aid is given."""
+    if not any(k in kw for k in AID_KEYWORDS):
+        kw["aids"] = "none"
     return estimate(model, data, guess, x0=CUBIC_DAMPER_X0, estimate_x0="all", method=method,
                     max_steps=80, **kw)
 

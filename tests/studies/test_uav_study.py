@@ -373,7 +373,12 @@ def test_table4_counts_are_consistent(study):
     for r in res["runs"]:
         if r["status"] != "converged":
             continue
-        if r["method"] == "ql2":
+        spi = 1 if r["method"] == "ql2" else 2
+        if r["aid"] != "plain":
+            # an aid's rejected iteration (a singular or overflowing step retried with
+            # a larger LM lambda) is counted without its steps
+            assert r["steps"] <= spi * r["iterations"]
+        elif r["method"] == "ql2":
             assert r["steps"] == r["iterations"]
         else:  # two steps an iteration; the last may stop after its first step
             assert 2 * r["iterations"] - 1 <= r["steps"] <= 2 * r["iterations"]

@@ -84,8 +84,9 @@ def local_order(model, records, solution: Mapping[str, float], method: str | Pro
         guess = dict(solution)
         for k, v in zip(free, ref * (1.0 + delta * d), strict=True):
             guess[k] = float(v)
+        # one plain iteration: the order is the procedure's own
         res = estimate(model, records, guess, free=free, method=proc,
-                       max_steps=proc.steps_per_iteration, **kwargs)
+                       max_steps=proc.steps_per_iteration, **{"aids": "none", **kwargs})
         w1 = np.array([res.history[-1].params[k] for k in free]) if res.history else ref * np.nan
         init.append(_relative_error(ref * (1.0 + delta * d), ref))
         errs.append(_relative_error(w1, ref))

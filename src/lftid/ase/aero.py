@@ -45,6 +45,7 @@ __all__ = [
     "Strip",
     "StripTheory",
     "TFunctions",
+    "quasi_steady_section",
     "strip_theory",
     "t_functions",
     "theodorsen",
@@ -239,6 +240,45 @@ def _section_terms(b: float, a: float, c: float | None):
     s1 = np.array([0.0, 1.0, T.T10 / pi])
     s2 = np.array([1.0, b * (0.5 - a), b * T.T11 / (2.0 * pi)])
     return Mn, Bn, Kn, R, s1, s2
+
+
+def quasi_steady_section(b: float, a: float, c: float | None, speed: float,
+                         rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quasi-steady Theodorsen loads ``f = -(Ma d'' + Da d' + Ka d)`` per unit span.
+
+    Theodorsen's section loads (NACA Report 496) with ``C(k) = 1``: the
+    noncirculatory apparent mass ``rho b^2 Mn``, damping ``rho b^2 U Bn`` and
+    stiffness ``rho b^2 U^2 Kn``, and the circulatory lift ``2 pi rho U b``
+    times the three-quarter-chord downwash ``U s1 . d + s2 . d'`` acting
+    through the lever arms ``R``.
+
+    Parameters
+    ----------
+    b : float
+        Semichord [m].
+    a : float
+        Elastic axis [semichords aft of mid-chord].
+    c : float or None
+        Flap hinge [semichords aft of mid-chord]; None for the 2-DOF section.
+    speed : float
+        Airspeed ``U`` [m/s].
+    rho : float
+        Air density [kg/m^3].
+
+    Returns
+    -------
+    Ma, Da, Ka : ndarray, shape (ndof, ndof)
+        Apparent mass [kg/m ...], aerodynamic damping and stiffness, in the
+        DOF order ``[h, alpha(, beta)]``; loads ``[P, M_alpha(, M_beta)]``
+        (force down, moment nose up about the elastic axis, hinge moment
+        trailing edge down).
+    """
+    Mn, Bn, Kn, R, s1, s2 = _section_terms(b, a, c)
+    circ = 2.0 * np.pi * rho * speed * b
+    Ma = rho * b * b * Mn
+    Da = rho * b * b * speed * Bn + circ * np.outer(R, s2)
+    Ka = rho * b * b * speed * speed * Kn + circ * speed * np.outer(R, s1)
+    return Ma, Da, Ka
 
 
 def theodorsen_section(

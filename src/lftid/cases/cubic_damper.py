@@ -7,7 +7,9 @@
     y    = [pos, vel]
 
 as an LFT (MATH.md section 1): ``A(k)`` affine in the stiffness ``k``, the
-cubic element in the feedback loop on the velocity. Units are SI for a unit
+cubic element in the feedback loop on the velocity; a damper, so it declares
+``be >= 0`` (:attr:`~lftid.models.base.Model.parameter_bounds`).
+Units are SI for a unit
 mass: ``k`` [N/m], ``c`` [N s/m], ``be`` [N s^3/m^3], ``F`` [N].
 """
 
@@ -48,7 +50,7 @@ def cubic_damper(c: float = 0.2, estimate_damping: bool = False) -> LFTModel:
         terms["c"] = [[0, 0], [0, -1]]
         A0 = [[0.0, 1.0], [0.0, 0.0]]
     return LFTModel(AffineMatrix(A0, terms, name="A"), B1=[[0], [1]], B2=[[0], [-1]],
-                    C1=np.eye(2), C2=[[0, 1]], nonlinearity=Cubic("be"),
+                    C1=np.eye(2), C2=[[0, 1]], nonlinearity=Cubic("be", bounds=(0.0, np.inf)),
                     states=["pos", "vel"], inputs=["F"], outputs=["pos", "vel"],
                     name="cubic damper")
 

@@ -9,6 +9,7 @@ a case here makes it usable from a TOML file.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,6 +23,17 @@ from .cubic_damper import (
     cubic_damper_record,
 )
 from .hfb320 import HFB320_START, HFB320_X0, hfb320_data_path, hfb320_model
+from .pendulum import PENDULUM_NOISE, PENDULUM_TRUE, PENDULUM_X0, pendulum, pendulum_record
+from .sections import (
+    SECTION2,
+    SECTION3,
+    SECTION_MODELS,
+    SECTION_NOISE,
+    section_model,
+    section_record,
+    section_truth,
+    section_x0,
+)
 
 __all__ = ["CASES", "Case", "case_names"]
 
@@ -82,6 +94,32 @@ def _hfb320_record() -> dict[str, Any]:
             "missing": "error"}
 
 
+def _section_case(name: str) -> Case:
+    """A typical section of :mod:`~lftid.cases.sections` (``section2_cubic``, ...).
+
+    Option ``speed`` [m/s]: the airspeed of the model. The default guesses
+    are the truth 5 % high (from which every method converges), the initial
+    state the true one; the default record is the family's (4 s at 100 Hz,
+    the smallest of the family's noise levels for every output, seed 1),
+    simulated at the section's own speed.
+    """
+    data = SECTION2 if SECTION_MODELS[name][0] == 2 else SECTION3
+
+    def record() -> dict[str, Any]:
+        return {"benchmark": name, "noise": min(SECTION_NOISE[name]), "seed": 1,
+                "n_samples": 401, "duration": 4.0}
+
+    return Case(
+        name=name,
+        build=lambda options: section_model(name, speed=options["speed"]),
+        options={"speed": data["speed"]},
+        defaults=lambda options: ({k: 1.05 * v for k, v in section_truth(name).items()},
+                                  section_x0(name)),
+        record=record,
+        simulated_record=functools.partial(section_record, name),
+    )
+
+
 #: The built-in cases by name.
 CASES: dict[str, Case] = {
     "cubic_damper": Case(
@@ -97,6 +135,16 @@ CASES: dict[str, Case] = {
         build=lambda options: hfb320_model(),
         defaults=lambda options: (dict(HFB320_START), dict(HFB320_X0)),
         record=_hfb320_record,
+    ),
+    **{name: _section_case(name) for name in SECTION_MODELS},
+    "pendulum": Case(
+        name="pendulum",
+        build=lambda options: pendulum(),
+        defaults=lambda options: ({k: 1.05 * v for k, v in PENDULUM_TRUE.items()},
+                                  dict(PENDULUM_X0)),
+        record=lambda: {"benchmark": "pendulum", "noise": PENDULUM_NOISE, "seed": 1,
+                        "n_samples": 401, "duration": 10.0},
+        simulated_record=pendulum_record,
     ),
 }
 

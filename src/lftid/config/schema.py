@@ -51,6 +51,7 @@ from .fields import (
 from .values import (
     AID_TABLES,
     X0,
+    Aids,
     Bounds,
     EstimateX0,
     Free,
@@ -169,6 +170,7 @@ class Statespace(Table):
     time: Str = "t"
     states: Names | None = None
     name: Str | None = None
+    bounds: Bounds | None = None
 
 
 class StatespaceModel(Table):
@@ -193,6 +195,7 @@ class LFTModelTable(Table):
     theta: Names | None = None
     constants: NumberMap = {}
     name: Str | None = None
+    bounds: Bounds | None = None
 
 
 class Matrices(Table):
@@ -407,6 +410,7 @@ class EstimateBase(Table):
     refine: Int(1) = DEFAULTS.refine
     max_step: Positive | None = None
     blowup: Positive = DEFAULTS.blowup
+    aids: Aids = DEFAULTS.aids
     # Options left out stay lftid.estimate's defaults (and out of the resolved file).
     coloured_residuals: Bool | None = None
     rcond_warning: Positive | None = None

@@ -20,6 +20,7 @@ from ..estimation.globalization import (
     LevenbergMarquardt,
     Segments,
 )
+from ..estimation.strategy import Auto
 from ..names import suggest
 from .errors import ConfigError, kind_of
 from .fields import as_float, as_int, as_names, as_number_map, as_str, fail, table, within
@@ -27,6 +28,7 @@ from .fields import as_float, as_int, as_names, as_number_map, as_str, fail, tab
 __all__ = [
     "AID_TABLES",
     "X0",
+    "Aids",
     "Bounds",
     "EstimateX0",
     "Free",
@@ -144,6 +146,24 @@ def _weights(v: Any) -> Any:
                "output name, or \"ml\" (maximum likelihood).")
 
 
+def _aids(v: Any) -> Any:
+    """``"auto"``, ``"none"``, or a table of :class:`~lftid.estimation.strategy.Auto`."""
+    if isinstance(v, dict):
+        try:
+            Auto(**v)
+        except TypeError as exc:
+            raise fail(f"has an unknown key: {exc}; the keys are {sorted(AUTO_KEYS)}.") \
+                from None
+        except ValueError as exc:
+            raise fail(str(exc)) from None
+        return dict(v)
+    s = as_str(v)
+    if s not in ("auto", "none"):
+        raise fail(f"must be 'auto', 'none' or a table of the automatic strategy's settings "
+                   f"({sorted(AUTO_KEYS)}), got {s!r}.")
+    return s
+
+
 def _bounds(v: Any) -> dict[str, list[float]]:
     out = {}
     for nm, b in table(v).items():
@@ -224,9 +244,11 @@ def _range(spec: Any) -> list[int]:
 #: Options of lftid.estimate that a table of keyword arguments may give:
 #: ``damping = {shrink = 0.5}``, ``segments = {count = 6}``,
 #: ``start = {blend = 0.5}``, ``continuation = {fractions = [0.25, 1.0]}``.
-AID_TABLES = ("damping", "levenberg_marquardt", "segments", "start", "continuation")
+AID_TABLES = ("damping", "levenberg_marquardt", "segments", "start", "continuation", "aids")
 _AID_CLASSES = {"damping": Backtracking, "levenberg_marquardt": LevenbergMarquardt,
-                "segments": Segments, "continuation": Continuation}
+                "segments": Segments, "continuation": Continuation, "aids": Auto}
+#: The keys of an ``aids = {...}`` table.
+AUTO_KEYS = ("restarts", "screen", "spread", "cycles", "damping_ratio", "seed")
 
 
 def aid_objects(options: dict[str, Any], key: str = "estimate") -> dict[str, Any]:
@@ -272,6 +294,7 @@ SimX0 = Annotated[Any, PlainValidator(_sim_x0)]
 EstimateX0 = Annotated[Any, PlainValidator(_estimate_x0)]
 Weights = Annotated[Any, PlainValidator(_weights)]
 Bounds = Annotated[Any, PlainValidator(_bounds)]
+Aids = Annotated[Any, PlainValidator(_aids)]
 Window = Annotated[Any, PlainValidator(_window)]
 Signals = Annotated[Any, PlainValidator(_signals)]
 GridValues = Annotated[Any, PlainValidator(grid_values)]

@@ -13,7 +13,8 @@ from .procedures import (
     Term,
     get_procedure,
 )
-from .result import Estimate, Flag, StepRecord
+from .result import Attempt, Estimate, Flag, StepRecord
+from .strategy import Auto
 
 __all__ = [
     "KOGAN",
@@ -22,6 +23,8 @@ __all__ = [
     "QL2",
     "TANGENT_HYPERBOLAS",
     "TRAPEZOIDAL",
+    "Attempt",
+    "Auto",
     "Estimate",
     "Flag",
     "Procedure",

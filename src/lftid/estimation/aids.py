@@ -245,7 +245,7 @@ def merge(first: Estimate, final: Estimate, note: str) -> Estimate:
                    n_iterations=first.n_iterations + final.n_iterations, guess=first.guess,
                    n_simulations=first.n_simulations + final.n_simulations,
                    cost_initial=first.cost_initial,
-                   warnings=[note, *first.warnings, *final.warnings])
+                   warnings=list(dict.fromkeys([note, *first.warnings, *final.warnings])))
 
 
 def with_continuation(recs: list[Record], guess: object, x0: object, options,
@@ -256,7 +256,7 @@ def with_continuation(recs: list[Record], guess: object, x0: object, options,
     estimation; every window is solved without continuation.
     """
     cont: Continuation = options.continuation
-    base = replace(options, continuation=None)
+    base = options.without(continuation=None)
     g, x0g, prev, notes = guess, x0, None, []
     for frac in cont.fractions:
         part = recs if frac == 1.0 else [window(r, frac) for r in recs]
@@ -267,8 +267,9 @@ def with_continuation(recs: list[Record], guess: object, x0: object, options,
         if frac < 1.0 and res.converged:
             g, x0g = res.params, [v.copy() for v in res.x0]
         prev = res if prev is None else merge(prev, res, "")
-    return replace(prev, warnings=["continuation over the record length: " + "; ".join(notes)]
-                   + [w for w in prev.warnings if w])
+    return replace(prev, warnings=list(dict.fromkeys(
+        ["continuation over the record length: " + "; ".join(notes)]
+        + [w for w in prev.warnings if w])))
 
 
 def window(rec: Record, frac: float) -> Record:
@@ -354,7 +355,7 @@ def with_segments(model: Model, recs: list[Record], w: np.ndarray, x0s: list[np.
         return replace(res, warnings=[note, *res.warnings])
     first = [cut.owners.index(r) for r in range(len(recs))]
     final = solve(recs, res.params, [res.x0[i] for i in first],
-                  replace(options, segments=None, start="simulation"))
+                  options.without(segments=None, start="simulation"))
     return merge(res, final, note + "; then single-shooting polish")
 
 

@@ -43,7 +43,8 @@ from .sensitivity import StepSensitivity, step_sensitivity
 from .starting import StartFailed, starting_trajectories
 from .state import IterationState, Problem, RecordProblem
 
-__all__ = ["Analysis", "IterationState", "Problem", "RecordProblem", "Stopping", "run"]
+__all__ = ["Analysis", "IterationState", "Problem", "RecordProblem", "Stopping", "run",
+           "simulated_cost"]
 
 
 class _Stop(Exception):
@@ -100,6 +101,16 @@ def simulate_cost(problem: Problem, w: np.ndarray, x0s: Sequence[np.ndarray]
         gap = problem.penalty * scale * (ends[a] - x0s[b])
         total += float(gap @ gap)
     return total / problem.n_samples, fitted, trajs
+
+
+def simulated_cost(problem: Problem, w: np.ndarray, x0s: Sequence[np.ndarray]) -> float:
+    """J/N of the nonlinear model at ``w``; ``inf`` where the simulation fails."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        try:
+            cost = simulate_cost(problem, w, x0s)[0]
+        except (_Stop, IllPosedLoopError):
+            return np.inf
+    return cost if np.isfinite(cost) else np.inf
 
 
 class _Merit:

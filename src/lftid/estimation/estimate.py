@@ -9,13 +9,15 @@ import numpy as np
 
 from ..grid import Grid
 from ..models.base import Model
+from ..numerics.threads import one_blas_thread
 from ..record import Record
 from .aids import Bounds, first_segment_states, step_aids, with_continuation, with_segments
-from .engine import Problem, RecordProblem, run
+from .engine import Problem, RecordProblem, run, simulated_cost
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .options import DEFAULTS, EstimateOptions
 from .procedures import Procedure, get_procedure
 from .result import Estimate, StepRecord
+from .strategy import Auto, run_auto
 
 __all__ = ["estimate", "estimate_with"]
 
@@ -37,7 +39,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              auto_rcond: float = DEFAULTS.auto_rcond, damping: Backtracking | bool | None = None,
              levenberg_marquardt: LevenbergMarquardt | bool | None = None,
              segments: Segments | int | None = None, start: str | Blend = DEFAULTS.start,
-             continuation: Continuation | None = None,
+             continuation: Continuation | None = None, aids: str | Auto = DEFAULTS.aids,
              callback: Callable[[StepRecord], None] | None = None) -> Estimate:
     """Estimate parameters and initial states by quasi-linearization.
 
@@ -104,6 +106,14 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         the measured outputs for the states they observe, or a blend.
     continuation : Continuation, optional
         Fit growing windows of the records, each from the previous estimate.
+    aids : {"auto", "none"} or Auto
+        ``"auto"`` (the default): the plain procedure, and only where it
+        does not converge, aids chosen from the problem's structure, then
+        restarts (:mod:`lftid.estimation.strategy`); where the plain
+        procedure converges its result is returned unchanged.
+        ``"none"``: the paper's procedures exactly. Aids given one by one
+        (``damping``, ``levenberg_marquardt``, ``segments``, ``start``,
+        ``continuation``) replace the automatic choice.
     callback : callable, optional
         Called with each :class:`StepRecord` (for progress bars).
 
@@ -124,8 +134,10 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         max_steps=max_steps, bounds=bounds, blowup=blowup,
         coloured_residuals=coloured_residuals, rcond_warning=rcond_warning,
         auto_rcond=auto_rcond, damping=damping, levenberg_marquardt=levenberg_marquardt,
-        segments=segments, start=start, continuation=continuation, callback=callback)
-    return estimate_with(model, records, guess, opts)
+        segments=segments, start=start, continuation=continuation, aids=aids,
+        callback=callback)
+    with one_blas_thread():
+        return estimate_with(model, records, guess, opts)
 
 
 def estimate_with(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
@@ -139,6 +151,8 @@ def estimate_with(model: Model, records: Record | Sequence[Record], guess: Param
     def solve(recs: list[Record], g: object, x0: object, o: EstimateOptions) -> Estimate:
         return estimate_with(model, recs, g, replace(o, x0=x0))
 
+    if options.strategy is not None:
+        return _estimate_auto(model, records, guess, options, options.strategy)
     if options.continuation is not None:
         return with_continuation(_as_records(records), guess, options.x0, options, solve)
     if options.segments is not None:
@@ -155,6 +169,28 @@ def estimate_with(model: Model, records: Record | Sequence[Record], guess: Param
         return with_segments(model, recs, w, x0s, first_free, options, prepare, run, solve)
     problem, guess_d, opts = _prepare(model, records, guess, options)
     return run(problem, guess_d, opts, start=options.start)
+
+
+def _estimate_auto(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
+                   options: EstimateOptions, settings: Auto) -> Estimate:
+    """``aids="auto"``: the stages of :func:`.strategy.run_auto` on this problem."""
+    recs = _as_records(records)
+    plain = replace(options, aids="none")
+    # the problem is checked (and bad input reported) before anything runs
+    problem, _, _ = _prepare(model, recs, guess, plain)
+    w = model.parameter_vector(guess, "guess")
+    x0s = _initial_states(model, options.x0, len(recs))
+    # with estimate_x0="auto" the estimated states are chosen later: none start measured
+    estimated = [[] for _ in recs] if options.auto_x0 else [
+        list(f) for f in _free_states(model, options.estimate_x0, len(recs))]
+    names = model.parameter_names
+
+    def solve(wv: np.ndarray, x0v: list[np.ndarray], o: EstimateOptions) -> Estimate:
+        g = dict(zip(names, map(float, wv), strict=True))
+        return estimate_with(model, recs, g, replace(o, x0=[v.copy() for v in x0v]))
+
+    return run_auto(settings, model, recs, w, x0s, [int(i) for i in problem.w_free],
+                    estimated, plain, solve, lambda wv: simulated_cost(problem, wv, x0s))
 
 
 def _prepare(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
@@ -212,7 +248,8 @@ def _recorded_options(model: Model, opts: EstimateOptions, procedure: Procedure,
                 coloured_residuals=bool(opts.coloured_residuals), auto_x0=opts.auto_x0,
                 damping=repr(opts.damping) if opts.damping else None,
                 levenberg_marquardt=repr(opts.levenberg_marquardt)
-                if opts.levenberg_marquardt else None, start=repr(opts.start))
+                if opts.levenberg_marquardt else None, start=repr(opts.start),
+                aids=opts.aids if isinstance(opts.aids, str) else repr(opts.aids))
 
 
 def _as_records(records: Record | Sequence[Record]) -> list[Record]:

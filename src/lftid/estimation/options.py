@@ -14,12 +14,13 @@ reads.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
+from .strategy import AUTO, Auto
 
 __all__ = ["DEFAULTS", "Analysis", "EstimateDefaults", "EstimateOptions", "Stopping"]
 
@@ -57,6 +58,10 @@ class EstimateDefaults:
         Smallest scaled Rcond kept by ``estimate_x0="auto"``.
     start : str
         The first trajectory (``"simulation"``, the paper's).
+    aids : str
+        ``"auto"``: the automatic strategy of :mod:`.strategy` (the plain
+        procedure first; aids and restarts only where it fails);
+        ``"none"``: the paper's procedures exactly.
     """
 
     method: str = "ql2"
@@ -72,6 +77,7 @@ class EstimateDefaults:
     rcond_warning: float = 1e-12
     auto_rcond: float = 1e-10
     start: str = "simulation"
+    aids: str = "auto"
 
 
 #: The defaults every entry point uses.
@@ -166,6 +172,7 @@ class EstimateOptions:
     segments: Segments | None = None
     start: str | Blend = DEFAULTS.start
     continuation: Continuation | None = None
+    aids: Any = DEFAULTS.aids
     callback: Callable[[Any], None] | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -179,6 +186,33 @@ class EstimateOptions:
         object.__setattr__(self, "levenberg_marquardt",
                            _aid(self.levenberg_marquardt, LevenbergMarquardt,
                                 "levenberg_marquardt"))
+        object.__setattr__(self, "aids", _strategy(self.aids))
+        if self.aids == "none" and self.explicit_aids:
+            given = ", ".join(self.explicit_aids)
+            raise ValueError(f"`aids='none'` asks for the plain procedure, but {given} "
+                             f"{'is' if len(self.explicit_aids) == 1 else 'are'} given too; "
+                             "leave `aids` at its default to use the aids given.")
+
+    @property
+    def explicit_aids(self) -> list[str]:
+        """The aids given one by one (they replace the automatic choice)."""
+        given = [k for k in ("damping", "levenberg_marquardt", "segments", "continuation")
+                 if getattr(self, k) is not None]
+        return given + (["start"] if self.start != "simulation" else [])
+
+    def without(self, **changes: Any) -> EstimateOptions:
+        """The options with aids taken off (``changes``), for a driver's inner runs.
+
+        What is left runs as given: where no aid is left, the plain
+        procedure (never the automatic strategy again).
+        """
+        out = replace(self, **changes)
+        return out if out.explicit_aids else replace(out, aids="none")
+
+    @property
+    def strategy(self) -> Auto | None:
+        """The automatic strategy to run, or None (plain, or the aids given)."""
+        return self.aids if isinstance(self.aids, Auto) and not self.explicit_aids else None
 
     def check(self) -> None:
         """The checks of the numbers, in the order :func:`lftid.estimate` has made them."""
@@ -231,6 +265,16 @@ def _aid(value: object, cls: type, name: str) -> object:
     if not isinstance(value, cls):
         raise TypeError(f"`{name}` must be a {cls.__name__} or True.")
     return value
+
+
+def _strategy(value: object) -> Auto | str:
+    if isinstance(value, Auto):
+        return value
+    if value == "auto":
+        return AUTO
+    if value == "none":
+        return "none"
+    raise ValueError(f"`aids` must be 'auto', 'none' or an Auto, got {value!r}.")
 
 
 def _segments(value: object) -> Segments | None:

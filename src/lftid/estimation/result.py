@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA_VERSION", "Estimate", "Flag", "StepRecord", "jsonable", "x0_label"]
+__all__ = ["SCHEMA_VERSION", "Attempt", "Estimate", "Flag", "StepRecord", "jsonable", "x0_label"]
 
 SCHEMA_VERSION = 1
 
@@ -73,6 +73,37 @@ class Flag:
             return cls("text", (), (), d)
         return cls(str(d["kind"]), tuple(d["components"]), tuple(float(v) for v in d["values"]),
                    str(d["text"]))
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One stage of the automatic strategy (:mod:`lftid.estimation.strategy`).
+
+    Attributes
+    ----------
+    name : str
+        ``"plain"``, ``"aided"`` or ``"restart k"``.
+    aids : str
+        The aids it ran with, in words (``"none"`` for the plain procedure).
+    status, message : str
+        How it ended.
+    n_steps, n_simulations : int
+        Its linear solves and nonlinear simulations.
+    cost : float
+        ``J/N`` of the re-simulated model where it ended.
+    guess, params : dict of str to float
+        Where it started and ended.
+    """
+
+    name: str
+    aids: str
+    status: str
+    message: str
+    n_steps: int
+    n_simulations: int
+    cost: float
+    guess: dict[str, float]
+    params: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -178,6 +209,11 @@ class Estimate:
     n_simulations : int
         Nonlinear simulations run (the start, the line searches of the aids,
         the final re-simulation): the cost of globalization.
+    attempts : list of Attempt
+        With ``aids="auto"``: each stage the strategy ran (the plain
+        procedure, the aided one, restarts), in order. The counts and the
+        history above include all of them. Empty for ``aids="none"`` and
+        for explicitly given aids.
     """
 
     params: dict[str, float]
@@ -208,6 +244,7 @@ class Estimate:
     flags: list[Flag] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     n_simulations: int = 0
+    attempts: list[Attempt] = field(default_factory=list)
 
     # -- views ------------------------------------------------------------------
 
@@ -245,6 +282,9 @@ class Estimate:
                                  float(self.x0[r][self.state_names.index(nm)])))
         for f in self.flags:
             lines.append(f"  * {f}")
+        if len(self.attempts) > 1:
+            lines.append("  strategy (aids='auto'): " + "; ".join(
+                f"{a.name} ({a.aids}) {a.status} in {a.n_steps} steps" for a in self.attempts))
         for wmsg in self.warnings:
             lines.append(f"  note: {wmsg}")
         return "\n".join(lines)
@@ -289,6 +329,7 @@ class Estimate:
             "flag_details": [f.to_dict() for f in self.flags],
             "warnings": list(self.warnings),
             "n_simulations": int(self.n_simulations),
+            "attempts": [asdict(a) for a in self.attempts],
         }
         return d
 
@@ -320,7 +361,8 @@ class Estimate:
             correlation=_matrix(d["correlation"], len(d["labels"])),
             noise_covariance=_matrix(d["noise_covariance"], len(d["output_names"])),
             det_r=float(d["det_r"]), flags=_flags(d), warnings=list(d["warnings"]),
-            n_simulations=int(d.get("n_simulations", 0)))
+            n_simulations=int(d.get("n_simulations", 0)),
+            attempts=[Attempt(**a) for a in d.get("attempts", [])])
 
     @classmethod
     def from_json(cls, text: str) -> Estimate:

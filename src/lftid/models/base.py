@@ -158,6 +158,17 @@ class Model(ABC):
     def n_parameters(self) -> int:
         return len(self.parameter_names)
 
+    @property
+    def parameter_bounds(self) -> dict[str, tuple[float, float]]:
+        """Physical bounds the model declares, by parameter name: ``(low, high)``.
+
+        Those of its nonlinear elements (a half-gap is not negative) and the
+        ``bounds`` it was built with. The automatic strategy of
+        :func:`lftid.estimate` keeps its aided steps within them; the plain
+        procedures (``aids="none"``) ignore them.
+        """
+        return dict(getattr(self, "_declared_bounds", {}))
+
     @abstractmethod
     def evaluate(
         self, t: np.ndarray, x: np.ndarray, w: np.ndarray, u: np.ndarray, order: int = 0

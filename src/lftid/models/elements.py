@@ -16,7 +16,6 @@ integrator runs compiled by numba (:mod:`lftid.numerics.rk4`) or as they are.
 
 from __future__ import annotations
 
-import keyword
 import math
 import numbers
 from abc import ABC, abstractmethod
@@ -26,6 +25,15 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from scipy.special import expit
+
+from .checks import (
+    _check_array,
+    _check_name,
+    _check_names,
+    _check_order,
+    _check_positive,
+    check_bounds,
+)
 
 __all__ = [
     "SCALAR_FORMULAS",
@@ -41,60 +49,6 @@ __all__ = [
     "SmoothSaturation",
     "scalar_value",
 ]
-
-
-# -- validation helpers ------------------------------------------------------------------
-
-
-def _check_order(order: object) -> int:
-    if isinstance(order, bool) or order not in (0, 1, 2):
-        raise ValueError(f"`order` must be 0, 1 or 2, got {order!r}.")
-    return int(order)  # type: ignore[call-overload]
-
-
-def _check_name(value: object, what: str) -> str:
-    if not isinstance(value, str):
-        raise TypeError(f"`{what}` must be a string, got {type(value).__name__} {value!r}.")
-    if not value.isidentifier() or keyword.iskeyword(value):
-        raise ValueError(f"`{what}` must be a valid identifier, got {value!r}.")
-    return value
-
-
-def _check_names(values: object, what: str, count: int | None = None) -> tuple[str, ...]:
-    """A tuple of distinct identifier names; a single string is one name."""
-    if isinstance(values, str):
-        values = (values,)
-    if not isinstance(values, Sequence):
-        raise TypeError(f"`{what}` must be a sequence of strings, got "
-                        f"{type(values).__name__} {values!r}.")
-    names = tuple(_check_name(v, what) for v in values)
-    if count is not None and len(names) != count:
-        raise ValueError(f"`{what}` must have {count} names, got {len(names)}: {list(names)}.")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"`{what}` repeats the names {dup}: {list(names)}.")
-    return names
-
-
-def _check_positive(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"`{what}` must be a real number, got {type(value).__name__} "
-                        f"{value!r}.")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"`{what}` must be finite and > 0, got {value!r}.")
-    return v
-
-
-def _check_array(value: object, shape: tuple[int | None, ...], what: str) -> np.ndarray:
-    """A float array of the given shape (``None`` matches any length)."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != len(shape) or any(s is not None and s != a
-                                     for s, a in zip(shape, arr.shape, strict=True)):
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + \
-            ("," if len(shape) == 1 else "") + ")"
-        raise ValueError(f"`{what}` must have shape {want}, got {arr.shape}.")
-    return arr
 
 
 # -- scalar elements ------------------------------------------------------------------------
@@ -164,6 +118,24 @@ class ScalarElement(ABC):
         """Number of parameters `e` of the element."""
         return len(self.parameter_names)
 
+    #: Bounds that hold for every instance, one ``(low, high)`` or None per
+    #: parameter in the order of :attr:`parameter_names` (a half-gap is not
+    #: negative); subclasses set them.
+    natural_bounds: ClassVar[tuple[tuple[float, float] | None, ...]] = ()
+
+    def parameter_bounds(self) -> dict[str, tuple[float, float]]:
+        """Physical bounds on the element's parameters, by name: ``(low, high)``.
+
+        The class's :attr:`natural_bounds` and the ``bounds`` the element was
+        given, which take precedence. The automatic strategy of
+        :func:`lftid.estimate` keeps its aided steps within them
+        (``aids="auto"``); the plain procedures ignore them.
+        """
+        out = {n: b for n, b in zip(self.parameter_names, self.natural_bounds, strict=False)
+               if b is not None}
+        out.update({n: (lo, hi) for n, lo, hi in getattr(self, "bounds", None) or ()})
+        return out
+
     def evaluate_scalar(self, p: np.ndarray, be: np.ndarray, order: int = 0) -> ScalarEvaluation:
         """Value and exact derivatives at N points.
 
@@ -232,12 +204,16 @@ class Linear(ScalarElement):
     ----------
     parameter : str
         Name of the gain `be`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     parameter: str = "be"
+    bounds: Any = None
 
     def __post_init__(self) -> None:
         _check_name(self.parameter, "parameter")
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -270,12 +246,16 @@ class Cubic(ScalarElement):
     ----------
     parameter : str
         Name of the coefficient `be`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     parameter: str = "be"
+    bounds: Any = None
 
     def __post_init__(self) -> None:
         _check_name(self.parameter, "parameter")
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -310,10 +290,13 @@ class Polynomial(ScalarElement):
         The distinct powers `k_i`.
     parameters : sequence of str, optional
         Names of the coefficients `c_i`, one per power; default ``c<k_i>``.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     powers: tuple[int, ...] = (1, 3)
     parameters: tuple[str, ...] | None = None
+    bounds: Any = None
 
     def __post_init__(self) -> None:
         powers = self.powers
@@ -338,6 +321,7 @@ class Polynomial(ScalarElement):
         names = self.parameters if self.parameters is not None else \
             tuple(f"c{k}" for k in out)
         object.__setattr__(self, "parameters", _check_names(names, "parameters", len(out)))
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -396,10 +380,13 @@ class OddPower(ScalarElement):
         Exponent, fixed (not estimated), ``n >= 1``.
     parameter : str
         Name of the coefficient `be`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     n: float
     parameter: str = "be"
+    bounds: Any = None
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, numbers.Real):
@@ -409,6 +396,7 @@ class OddPower(ScalarElement):
             raise ValueError(f"`n` must be finite and >= 1, got {self.n!r}.")
         object.__setattr__(self, "n", float(self.n))
         _check_name(self.parameter, "parameter")
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -464,12 +452,17 @@ class SmoothSaturation(ScalarElement):
     ----------
     parameters : (str, str)
         Names of the limit `L` and of the small-signal gain `g`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     parameters: tuple[str, str] = ("limit", "gain")
+    bounds: Any = None
+    natural_bounds: ClassVar[tuple[tuple[float, float] | None, ...]] = ((0.0, math.inf), None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", _check_names(self.parameters, "parameters", 2))
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -531,14 +524,19 @@ class CoulombViscous(ScalarElement):
         value depends on the scale of `p`.
     parameters : (str, str)
         Names of the Coulomb level `fc` and of the viscous coefficient `c`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     width: float
     parameters: tuple[str, str] = ("fc", "c")
+    bounds: Any = None
+    natural_bounds: ClassVar[tuple[tuple[float, float] | None, ...]] = ((0.0, math.inf), None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "width", _check_positive(self.width, "width"))
         object.__setattr__(self, "parameters", _check_names(self.parameters, "parameters", 2))
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -598,14 +596,20 @@ class Freeplay(ScalarElement):
         value depends on the scale of `p`.
     parameters : (str, str)
         Names of the stiffness `k` and of the half-gap `delta`.
+    bounds : (low, high) or mapping of str to (low, high), optional
+        Physical bounds on the parameters (:meth:`parameter_bounds`).
     """
 
     width: float
     parameters: tuple[str, str] = ("k", "delta")
+    bounds: Any = None
+    natural_bounds: ClassVar[tuple[tuple[float, float] | None, ...]] = (
+        (0.0, math.inf), (0.0, math.inf))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "width", _check_positive(self.width, "width"))
         object.__setattr__(self, "parameters", _check_names(self.parameters, "parameters", 2))
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:

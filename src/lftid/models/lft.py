@@ -17,13 +17,14 @@ numerically.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..names import check_names
 from .base import ExplicitLoop, JacobianDerivative, Model, ModelEvaluation
+from .checks import check_bounds
 from .nonlinear import Nonlinearity, NonlinearityEvaluation, as_nonlinearity
 from .parametric import ConstantMatrix, ParametricMatrix, as_parametric
 
@@ -117,6 +118,9 @@ class LFTModel(Model):
         Signal names (default ``x1..``, ``u1..``, ``y1..``).
     loop_tol, loop_maxiter : float, int
         Newton iteration for the algebraic loop when ``D22 != 0``.
+    bounds : mapping of str to (float, float), optional
+        Physical bounds on parameters, added to those the nonlinear elements
+        declare (:attr:`parameter_bounds`).
 
     Examples
     --------
@@ -134,7 +138,8 @@ class LFTModel(Model):
                  D22: object = None, *, nonlinearity: object = None,
                  theta: Sequence[str] | None = None, states: Sequence[str] | None = None,
                  inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
-                 name: str | None = None, loop_tol: float = 1e-12, loop_maxiter: int = 50):
+                 name: str | None = None, loop_tol: float = 1e-12, loop_maxiter: int = 50,
+                 bounds: Mapping[str, tuple[float, float]] | None = None):
         given = dict(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, D12=D12, D21=D21, D22=D22)
         mats: dict[str, ParametricMatrix | None] = {
             k: (None if v is None else as_parametric(v, k)) for k, v in given.items()}
@@ -202,6 +207,8 @@ class LFTModel(Model):
         self.theta_names: tuple[str, ...] = theta
         self.beta_names: tuple[str, ...] = tuple(be_names)
         self.parameter_names = theta + tuple(be_names)
+        self._declared_bounds = {**(nl.parameter_bounds() if nl else {}), **{
+            k: (lo, hi) for k, lo, hi in check_bounds(bounds, self.parameter_names)}}
         self._index = {key: np.array([theta.index(p) for p in self._mats[key].parameter_names],
                                      dtype=int) for key in _MATRICES}
         self.state_names = check_names(states, n, "x", "states")

@@ -36,6 +36,13 @@ import numpy as np
 import sympy
 
 from lftid.models.base import default_names
+from lftid.models.checks import (
+    _check_array,
+    _check_name,
+    _check_names,
+    _check_order,
+    check_bounds,
+)
 from lftid.models.elements import (
     CoulombViscous,
     Cubic,
@@ -46,10 +53,6 @@ from lftid.models.elements import (
     ScalarElement,
     ScalarEvaluation,
     SmoothSaturation,
-    _check_array,
-    _check_name,
-    _check_names,
-    _check_order,
 )
 from lftid.models.symbolic import CompiledArray, as_expression, symbols_of
 
@@ -137,6 +140,9 @@ class SympyElement(ScalarElement):
         Name of the input symbol.
     parameters : sequence of str
         Names of the parameters `be`, in order.
+    bounds : (float, float) or mapping of str to (float, float), optional
+        Physical bounds on the parameters (see
+        :meth:`~lftid.models.elements.ScalarElement.parameter_bounds`).
 
     Examples
     --------
@@ -146,6 +152,7 @@ class SympyElement(ScalarElement):
     expr: Any
     p: str = "p"
     parameters: tuple[str, ...] = ()
+    bounds: Any = None
     _map: _SymbolicMap = field(init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -158,10 +165,11 @@ class SympyElement(ScalarElement):
         object.__setattr__(self, "expr", expr)
         object.__setattr__(self, "parameters", names)
         object.__setattr__(self, "_map", _SymbolicMap([expr], [p_sym], be_syms))
+        object.__setattr__(self, "bounds", check_bounds(self.bounds, names) or None)
 
     def __reduce__(self) -> tuple[type, tuple[Any, ...]]:
         # The compiled lambdas cannot be pickled; rebuild them on load.
-        return (type(self), (self.expr, self.p, self.parameters))
+        return (type(self), (self.expr, self.p, self.parameters, self.bounds))
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -253,6 +261,10 @@ class Nonlinearity(ABC):
         NonlinearityEvaluation
         """
 
+    def parameter_bounds(self) -> dict[str, tuple[float, float]]:
+        """Physical bounds on the parameters ``be`` by name (none by default)."""
+        return {}
+
     def scalar_forms(self, be: np.ndarray) -> list[tuple[int, list[float]]] | None:
         """Each output's scalar formula ``(code, c)`` at ``be`` (e,), or None (the default).
 
@@ -311,6 +323,10 @@ class Elementwise(Nonlinearity):
     def elements(self) -> tuple[ScalarElement, ...]:
         """The scalar elements, one per channel."""
         return self._elements
+
+    def parameter_bounds(self) -> dict[str, tuple[float, float]]:
+        """The bounds every element declares, by parameter name."""
+        return {k: v for el in self._elements for k, v in el.parameter_bounds().items()}
 
     @property
     def parameter_slices(self) -> tuple[slice, ...]:
@@ -379,6 +395,9 @@ class SympyNonlinearity(Nonlinearity):
         string is one input.
     parameters : sequence of str
         Names of the parameters `be`, in order.
+    bounds : (float, float) or mapping of str to (float, float), optional
+        Physical bounds on the parameters (see
+        :meth:`~lftid.models.elements.ScalarElement.parameter_bounds`).
 
     Examples
     --------

@@ -30,6 +30,7 @@ import numpy as np
 import sympy
 
 from lftid.models.base import JacobianDerivative, Model, ModelEvaluation
+from lftid.models.checks import check_bounds
 from lftid.models.symbolic import CompiledArray, as_expression, symbols_of
 from lftid.names import check_names
 
@@ -222,6 +223,10 @@ class StateSpaceModel(Model):
         Name of the time symbol [s] the expressions may use.
     name : str, optional
         A label shown by ``repr``.
+    bounds : mapping of str to (float, float), optional
+        Physical bounds on parameters (:attr:`parameter_bounds`): the
+        automatic strategy of :func:`lftid.estimate` keeps its aided steps
+        within them.
 
     Expressions are strings parsed by sympy (``"-g/l*sin(theta)"``), numbers
     or sympy expressions; sympy symbols are matched to the model's by name.
@@ -249,6 +254,7 @@ class StateSpaceModel(Model):
         definitions: Mapping[str, ExprLike] | None = None,
         time: str = "t",
         name: str | None = None,
+        bounds: Mapping[str, tuple[float, float]] | None = None,
     ) -> None:
         # Keep the arguments (normalised, not the compiled functions) so that
         # pickling and copying rebuild the model.
@@ -304,11 +310,13 @@ class StateSpaceModel(Model):
             "parameter_names": parameter_names,
             "name": name,
             "time_name": time,
+            "_declared_bounds": {k: (lo, hi) for k, lo, hi in
+                                 check_bounds(bounds, parameter_names)},
             "_spec": dict(rhs=dict(zip(state_names, rhs_in, strict=True)),
                           outputs=dict(zip(output_names, out_in, strict=True)),
                           inputs=input_names, parameters=parameter_names,
                           constants=dict(const_values), definitions=dict(definitions),
-                          time=time, name=name),
+                          time=time, name=name, bounds=bounds),
             "_constants": MappingProxyType(dict(const_values)),
             "_definitions": MappingProxyType(def_exprs),
             "_symbols": MappingProxyType({str(s): s for s in [*x_sym, *u_sym, *w_sym, t_sym]}),

@@ -254,7 +254,9 @@ def generic_uav(
         raise ValueError(f"`be` must be finite; got {be}.")
     element = None
     if nonlinear:
-        element = Cubic("be") if damping == "cubic" else Linear("be")
+        # a hinge damper dissipates: be >= 0 (the automatic strategy keeps to it)
+        damper = Cubic if damping == "cubic" else Linear
+        element = damper("be", bounds=(0.0, np.inf))
     ase = _assemble(d, float(V), float(rho), element)
     true = {k: float(v) for k, v in ase.true_parameters.items()}
     if nonlinear:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from lftid.ase.modal import ModalModel, ModeShapes
+from lftid.numerics.threads import one_blas_thread
 
 from .design import MODE_DESCRIPTIONS, UAVDesign, _design
 from .structure import UAVStructure
@@ -83,6 +84,14 @@ def _energy_groups(s: UAVStructure, modal: ModalModel) -> tuple[dict[str, float]
 
 @functools.lru_cache(maxsize=8)
 def _modes(design: UAVDesign) -> _Modes:
+    # LAPACK's eigenvectors of the degenerate rigid subspace differ at round-off
+    # with the BLAS thread count (1e-9 in the outputs, measured): one thread
+    # makes the model the same whoever builds it first, a test or an estimate
+    with one_blas_thread():
+        return _modes_of(design)
+
+
+def _modes_of(design: UAVDesign) -> _Modes:
     s = UAVStructure(design)
     n_keep = 14
     # Three rigid modes (heave, pitch, surge) plus 12 elastic ones.

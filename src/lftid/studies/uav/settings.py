@@ -31,7 +31,9 @@ BE_BOUNDS: tuple[float, float] = (1e-4 * UAV_BE_TRUE, 6.0 * UAV_BE_TRUE)
 
 #: Globalization aids as keyword arguments of :func:`lftid.estimate`.
 AIDS: dict[str, Callable[[], dict[str, Any]]] = {
-    "plain": dict,
+    "plain": lambda: {"aids": "none"},
+    # lftid's default: the plain procedure, aids and restarts only where it fails
+    "auto": lambda: {"aids": "auto"},
     "backtracking": lambda: {"damping": True},
     "LM": lambda: {"levenberg_marquardt": True},
     "backtracking+LM": lambda: {"damping": True, "levenberg_marquardt": True},
