@@ -33,7 +33,8 @@ DEFAULT_REPORT = "lftid-report"
 
 
 def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick: bool = False,
-             workers: int | None = None, resume: bool = False) -> dict[str, Any]:
+             workers: int | None = None, resume: bool = False,
+             progress: bool | None = None) -> dict[str, Any]:
     """The paper's numerical study (section VI) on the generic UAV.
 
     Parameters
@@ -50,6 +51,8 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
     resume : bool
         Continue an interrupted study in ``out``: its finished estimations
         are read back, not run again.
+    progress : bool, optional
+        Stages and sweep progress on stderr; None: unless ``quiet``.
 
     Returns
     -------
@@ -57,7 +60,7 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
         The content of ``results.json`` (see :func:`~lftid.studies.uav.run_study`).
     """
     return run_study(DEFAULT_REPORT if out is None else out, quick=quick, quiet=quiet,
-                     workers=workers, resume=resume)
+                     workers=workers, resume=resume, progress=progress)
 
 
 def run_cubic_demo(out: str | os.PathLike | None = None, quiet: bool = False) -> dict:

@@ -399,3 +399,42 @@ def test_the_limit_cycle_against_be(study):
     assert amps == sorted(amps, reverse=True) and lco["log_slope"] < 0
     v = res["responses"]["linear"]["verdict"]
     assert set(v.values()) <= {"holds", "does not hold", "partly"}
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_the_demo_ends_cleanly_says_how_to_resume_and_exits_130(tmp_path):
+    """SIGINT to the demo's process group (Ctrl-C in a terminal), Dask workers included."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "lftid"
+    if not exe.exists() or os.name != "posix":
+        pytest.skip("needs the installed console script on a POSIX system")
+    out = tmp_path / "demo"
+    err = tmp_path / "stderr.txt"
+    with err.open("w") as ferr:
+        proc = subprocess.Popen([str(exe), "demo", "--quick", "--workers", "2", "--quiet",
+                                 "--progress", "--out", str(out)], stdout=subprocess.DEVNULL,
+                                stderr=ferr, start_new_session=True)
+        runs = out / "sweeps" / "paper_grids" / "runs"
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            if len(list(runs.glob("*.json"))) >= 3:
+                break
+            time.sleep(0.05)
+        if proc.poll() is not None:
+            pytest.skip("the demo finished before it could be interrupted")
+        os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=60)
+    text = err.read_text()
+    assert code == 130, text
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    last = [ln for ln in text.splitlines() if ln.strip()][-1]
+    assert last.startswith("lftid: interrupted") and "--resume" in last, text
+    # the progress said where the study was: a stage line and a sweep line
+    assert "[6/9] sweeps of the paper's protocol" in text and "runs (" in text, text
+    assert len(list(runs.glob("*.json"))) >= 3

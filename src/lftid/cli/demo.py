@@ -63,7 +63,7 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
                       *([f"--out {folder}"] if out is not None else [])])
     with resumable(f"the finished estimations are kept in {folder}; continue with `{again}`"):
         res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers,
-                       resume=resume)
+                       resume=resume, progress=progress)
     truth = res["table4"]["truth_start"]
     converged = bool(truth) and all(v == "truth" for v in truth.values())
     io.say(f"\nreport: {folder / 'report.md'}; results: {folder / 'results.json'}")

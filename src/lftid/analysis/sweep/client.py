@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from typing import Any
 
@@ -51,6 +53,27 @@ def kept_environment() -> Iterator[None]:
                 os.environ[k] = v
 
 
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c() -> Iterator[None]:
+    """Worker processes started in the block ignore SIGINT; this process does again after.
+
+    Ctrl-C in a terminal signals the whole process group. Left alone, every
+    Dask worker process prints its own KeyboardInterrupt traceback; this
+    process is the one that handles it (cancels the queued runs, closes the
+    cluster, says how to resume). An ignored signal stays ignored across
+    ``exec``, so the spawned workers inherit it; a Ctrl-C while the
+    cluster starts (a second or two) is lost.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set in the main thread
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _start_local(n: int, processes: bool, notes: list[str] | None) -> LocalCluster:
     """A local cluster of ``n`` worker processes (one thread each), or of ``n`` threads.
 
@@ -69,7 +92,9 @@ def _start_local(n: int, processes: bool, notes: list[str] | None) -> LocalClust
         os.environ["PYTHONWARNINGS"] = "ignore::RuntimeWarning"
         if processes:
             try:
-                cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1, **kw)
+                with _workers_ignore_ctrl_c():
+                    cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
+                                           **kw)
             except Exception as exc:  # no subprocesses here: threads still work
                 if notes is not None:
                     notes.append(f"worker processes could not start ({type(exc).__name__}); "

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from lftid.analysis.sweep import local_cluster
+from lftid.progress import format_duration, progress_mode
 
 from .data import _data
 from .histories import _histories
@@ -22,10 +23,23 @@ from .sweeps import _known_x0_protocol, _sweeps
 from .tables import _build, _table2, _table3
 from .verdict import _verdict
 
+#: The stages of the study in their order, as progress names them.
+_STAGES = {
+    "model": "model and flutter (Table 1)",
+    "responses": "linear and limit-cycle responses (Figs. 4-6)",
+    "data": "the identification data",
+    "table2": "initial-state sensitivities (Table 2)",
+    "table3": "initial-state sets (Table 3)",
+    "table4_and_maps": "sweeps of the paper's protocol (Table 4, aids, maps)",
+    "aids_known_x0": "sweeps with the initial state known",
+    "histories": "iteration histories",
+    "verdict": "the paper's conclusions",
+}
+
 
 def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quiet: bool = False,
               workers: int | None = None, *, settings: StudySettings | None = None,
-              resume: bool = False) -> dict[str, Any]:
+              resume: bool = False, progress: bool | None = None) -> dict[str, Any]:
     """Run the paper's section VI study on the generic UAV and write the report.
 
     Parameters
@@ -59,17 +73,24 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     """
     t_start = time.perf_counter()
     s = settings or (StudySettings.quick() if quick else StudySettings())
-    st = _Study(Path(out), s, quiet, resume=resume)
+    st = _Study(Path(out), s, quiet, resume=resume, progress=progress_mode(progress, quiet))
     st.out.mkdir(parents=True, exist_ok=True)
     if not resume:
         shutil.rmtree(st.sweeps, ignore_errors=True)
     st.say(f"lftid demo: the paper's section VI study on the generic UAV "
            f"({'quick' if quick and settings is None else 'full'} version) -> {st.out}")
 
+    stages = list(_STAGES) if s.known_x0 else [k for k in _STAGES if k != "aids_known_x0"]
+
     def stage(name: str, fn: Callable[[], Any]) -> Any:
         t0 = time.perf_counter()
+        k = stages.index(name) + 1
+        st.note_progress(f"[{k}/{len(stages)}] {_STAGES[name]} ...")
         res = fn()
         st.timings[name] = round(time.perf_counter() - t0, 3)
+        st.note_progress(f"[{k}/{len(stages)}] {_STAGES[name]}: done in "
+                         f"{format_duration(st.timings[name])} (study so far "
+                         f"{format_duration(time.perf_counter() - t_start)})")
         return res
 
     stage("model", lambda: _build(st))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -13,6 +14,7 @@ import numpy as np
 from lftid.cases.generic_uav import GenericUAV
 from lftid.estimation import estimate
 from lftid.estimation.result import Estimate
+from lftid.progress import Progress, ProgressMode
 from lftid.record import Record
 from lftid.report.plots import save_png
 
@@ -30,6 +32,8 @@ class _Study:
     settings: StudySettings
     quiet: bool
     resume: bool = False
+    #: how progress shows on stderr (:func:`lftid.progress.progress_mode`)
+    progress: ProgressMode = "off"
     reused: int = 0
     uav: GenericUAV = field(init=False)
     truth: dict[str, float] = field(init=False)
@@ -52,6 +56,15 @@ class _Study:
         """Print ``text`` unless quiet."""
         if not self.quiet:
             print(text, flush=True)
+
+    def note_progress(self, text: str) -> None:
+        """A line of progress on stderr (stage started or ended), unless progress is off."""
+        if self.progress != "off":
+            print(text, file=sys.stderr, flush=True)
+
+    def bar(self, total: int, desc: str, initial: int = 0) -> Progress:
+        """Progress of ``total`` estimations of one stage, on stderr."""
+        return Progress(total, desc, self.progress, initial=initial)
 
     def figure(self, fig: Figure, name: str) -> str:
         """Save ``fig`` as ``out/name`` and list it among the figures; returns ``name``."""

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from lftid.analysis.sweep import SweepTask, sweep
+from lftid.analysis.sweep import RUNS_DIR, SweepTask, sweep
 
 from .aids import _aid_table, _maps
 from .outcomes import _best_aid, _mark_other_solutions, _mark_same_as_plain, _Outcome, _outcome
@@ -64,19 +64,24 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
             **st.options(protocol.states, method, aid, x0=protocol.x0))
             for grid, aid, method, th, be in specs]
 
-    def run(specs: Sequence[tuple[str, str, str, float, float]], part: str) -> list[_Outcome]:
+    def run(specs: Sequence[tuple[str, str, str, float, float]], part: str,
+            desc: str) -> list[_Outcome]:
         folder = st.sweeps / f"{_slug(protocol.prefix) or 'paper'}_{part}"
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
+        resume = st.resume and folder.exists()
+        # the runs a resumed sweep will read back (a sweep of other tasks is refused)
+        done = len(list((folder / RUNS_DIR).glob("*.json"))) if resume else 0
+        with (warnings.catch_warnings(), np.errstate(all="ignore"),
+              st.bar(len(specs), desc, initial=min(done, len(specs))) as bar):
             warnings.simplefilter("ignore", RuntimeWarning)
-            res = sweep(tasks_for(specs), scheduler=scheduler, out=folder,
-                        resume=st.resume and folder.exists())
+            res = sweep(tasks_for(specs), scheduler=scheduler, out=folder, resume=resume,
+                        on_result=lambda _, run: bar.update(1, run["status"]))
         st.reused += len(res.reused)
         if res.reused:
             st.say(f"  {len(res.reused)} of {len(specs)} read back from {folder}")
         return [_outcome(r, protocol.correct, s.truth_rtol) for r in res.runs]
 
     st.say(f"\nSweeps ({protocol.name}): {len(grids)} estimations on Dask ...")
-    outcomes = run(grids, "grids")
+    outcomes = run(grids, "grids", f"sweeps, {protocol.name}")
     best = _best_aid(outcomes, s, protocol)
     if best is not None and protocol.full_map:
         extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
@@ -84,7 +89,7 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
                  if not s.on_coarse_map(a, b)]
         st.say(f"best aid (be line and coarse map): {best}; the rest of its maps: "
                f"{len(extra)} estimations ...")
-        outcomes += run(extra, "best")
+        outcomes += run(extra, "best", f"sweeps, {protocol.name}, {best} on the whole map")
     others = _mark_other_solutions(list(m.parameter_names), outcomes)
     _mark_same_as_plain(outcomes)
     if protocol.paper:
