@@ -21,6 +21,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from lftid import Record, estimate, simulate
 from lftid.cases.cubic_damper import (
@@ -103,7 +105,14 @@ def main(n: int = 15, out: Path = Path("benchmarks/out"),
             if a == len(METHODS) - 1:
                 ax.set_xlabel("k guess / truth", fontsize=8)
     fig.suptitle("Converged to the truth (green), cubic-damping oscillator")
-    fig.tight_layout()
+    # what the colours and the marker mean, on the figure itself (vmax 1.2 as drawn)
+    greens = plt.get_cmap("Greens")
+    fig.legend(handles=[Patch(color=greens(1 / 1.2), label="converged to the truth"),
+                        Patch(facecolor=greens(0.0), edgecolor="0.6",
+                              label="did not (elsewhere, diverged or stopped)"),
+                        Line2D([], [], color="k", marker="+", ls="", label="the truth")],
+               loc="lower center", ncols=3, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(out / "basins_cubic.png", dpi=80)
     print(f"maps: {out / 'basins_cubic.png'}")
 

@@ -134,4 +134,4 @@ def test_ml_cost_and_flags_are_reported(lftid_estimates):
     assert np.isfinite(res.det_r) and res.det_r > 0
     assert all(np.isfinite(list(res.standard_errors.values())))
     # the data hardly separate the constant and speed derivatives: flagged, not hidden
-    assert any("CD0 and CDV" in f for f in res.flags)
+    assert any(f.kind == "correlation" and f.components == ("CD0", "CDV") for f in res.flags)

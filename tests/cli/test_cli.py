@@ -15,6 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from lftid.cli import cli, main
+from lftid.cli.output import estimate_brief
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -135,6 +136,15 @@ def test_estimate_the_example(tmp_path):
     # the saved configuration repeats the run exactly
     again = run("estimate", out / "config.toml", "--out", tmp_path / "again", "--json")
     assert json.loads(again.stdout)["params"] == doc["params"]
+
+
+def test_the_json_brief_of_an_estimate_names_the_flagged_components_not_only_the_texts():
+    detail = {"kind": "relative_error", "components": ["k"], "values": [2.0, 3.0],
+              "text": "k: standard error 2 is 67% of the estimate 3"}
+    brief = estimate_brief({"flags": [detail["text"]], "flag_details": [detail],
+                            "state_names": ["x"], "x0": [[0.0]], "free_states": [[]]})
+    assert brief["flags"] == [detail["text"]]
+    assert brief["flag_details"] == [detail]
 
 
 def test_estimate_that_does_not_converge_exits_1(tmp_path, cubic_toml):

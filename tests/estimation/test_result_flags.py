@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 
+from lftid import AffineMatrix, LFTModel, Record, estimate, simulate
 from lftid.estimation.covariance import cramer_rao
 from lftid.estimation.result import Estimate, Flag
 
@@ -74,3 +75,53 @@ def test_a_result_written_with_flags_as_plain_strings_loads_them_as_text_only_fl
     assert back.flags == [Flag("text", (), (), d["flags"][0])]
     assert "70%" in back.flags[0]
     assert _starred(back.summary()) == set()
+
+
+def _blind_to_k(copy_of: int | None = None):
+    """The outputs do not depend on k (zero column), or k's column repeats another's."""
+    rng = np.random.default_rng(2)
+    N = 200
+    Yz = np.zeros((N, 1, 3))
+    Yz[:, 0, 0] = np.sin(np.linspace(0, 6, N))
+    Yz[:, 0, 1] = np.cos(np.linspace(0, 6, N))
+    if copy_of is not None:
+        Yz[:, 0, 2] = Yz[:, 0, copy_of]
+    residuals = [0.1 * rng.standard_normal((N, 1))]
+    return cramer_rao(LABELS, np.array([1.0, 2.0, 3.0]), [Yz], residuals,
+                      [np.ones((N, 1), bool)], None)
+
+
+def test_a_parameter_the_outputs_do_not_see_is_flagged_not_identifiable_and_only_it_starred():
+    unc = _blind_to_k()
+    # the pseudo-inverse alone gives k a standard error of 0: confident, and wrong
+    assert [(f.kind, f.components) for f in unc.flags] == [("not_identifiable", ("k",))]
+    assert np.isinf(unc.standard_errors[2]) and np.all(np.isfinite(unc.standard_errors[:2]))
+    assert "k" in str(unc.flags[0])
+    assert _starred(_estimate(unc.flags).summary()) == {"k"}
+
+
+def test_two_parameters_with_one_column_are_flagged_together_and_c_is_not_starred():
+    unc = _blind_to_k(copy_of=0)
+    assert [(f.kind, f.components) for f in unc.flags] == [("not_identifiable", ("a", "k"))]
+    assert _starred(_estimate(unc.flags).summary()) == {"a", "k"}
+
+
+def test_a_not_identifiable_flag_survives_json():
+    est = _estimate(_blind_to_k().flags)
+    assert est.flags
+    assert Estimate.from_json(est.to_json()).flags == est.flags
+
+
+def test_an_initial_state_no_output_sees_is_the_only_starred_row_of_a_singular_estimate():
+    # pos, vel observed; x3 decays on its own and reaches no output
+    A = AffineMatrix([[0, 1, 0], [0, -0.2, 0], [0, 0, -1.0]],
+                     {"k": [[0, 0, 0], [-1, 0, 0], [0, 0, 0]]})
+    model = LFTModel(A, B1=[[0], [1], [0]], C1=[[1, 0, 0]], inputs=["F"],
+                     states=["pos", "vel", "x3"])
+    t = np.linspace(0, 8, 161)
+    data = simulate(model, {"k": 4.0}, [0.5, -0.2, 1.0], Record(t, np.sin(t))).to_record()
+    res = estimate(model, data, {"k": 3.0}, estimate_x0="all", aids="none")
+    assert res.status == "singular"
+    assert [f.components for f in res.flags if f.kind == "not_identifiable"] == [
+        ("x0[0].x3",)]
+    assert _starred(res.summary()) == {"x0[0].x3"}

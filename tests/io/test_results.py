@@ -160,7 +160,9 @@ def test_a_result_folder_written_before_the_restructuring_still_loads(tmp_path):
     assert res.kind == "estimate"
     est = res.estimate
     assert est.converged and est.params["k"] == pytest.approx(4.0, rel=1e-2)
-    assert all(str(f) for f in est.flags)  # flags written as plain text
+    # flags written as plain text: text-only flags that star no row
+    assert est.flags and all(f.kind == "text" and not f.components and str(f)
+                             for f in est.flags)
     # its saved configuration loads and builds the same experiment
     cfg = parse_config((old / "config.toml").read_text(), base_dir=old)
     assert cfg.build().model.state_names == ("pos", "vel")

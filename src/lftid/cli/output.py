@@ -154,10 +154,15 @@ def _internal_error(exc: Exception, show_traceback: bool) -> int:
 
 
 def estimate_brief(d: Mapping[str, Any]) -> dict[str, Any]:
-    """The machine-readable essentials of ``Estimate.to_dict()``."""
+    """The machine-readable essentials of ``Estimate.to_dict()``.
+
+    ``flags`` are the texts; ``flag_details`` their structure (kind,
+    components, values), so that a tool reads which components are flagged
+    without searching the texts.
+    """
     keys = ("status", "converged", "message", "method", "params", "free_parameters",
             "standard_errors", "cost", "cost_initial", "det_r", "n_steps", "n_iterations",
-            "n_samples", "flags", "warnings")
+            "n_samples", "flags", "flag_details", "warnings")
     out = {k: d[k] for k in keys if k in d}
     out["x0"] = [dict(zip(d["state_names"], v, strict=True)) for v in d.get("x0", [])]
     out["free_states"] = d.get("free_states")

@@ -23,7 +23,7 @@ import numpy as np
 
 from .result import Flag
 
-__all__ = ["Uncertainty", "cramer_rao", "noise_covariance"]
+__all__ = ["Uncertainty", "cramer_rao", "noise_covariance", "not_identifiable"]
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,8 @@ class Uncertainty:
     coloured : bool
         Whether the coloured-residual correction was applied.
     flags : list of Flag
-        Warnings: large relative standard errors and high correlations.
+        Warnings: components V does not determine, large relative standard
+        errors and high correlations.
     """
 
     labels: list[str]
@@ -67,6 +68,48 @@ def noise_covariance(residuals: Sequence[np.ndarray], masks: Sequence[np.ndarray
         count += m.sum(axis=0)
     var = ss / np.maximum(count, 1)
     return np.diag(np.where(var > 0, var, np.finfo(float).tiny))
+
+
+#: Weight in V's null space above which a component is named as not
+#: identifiable: the rule by which the estimator names the components of its
+#: weakest direction (:func:`lftid.estimation.lstsq.weakest_direction`), so the
+#: flag and the "V is singular" message agree.
+NULL_WEIGHT = 0.1
+
+
+def not_identifiable(V: np.ndarray) -> tuple[np.ndarray, int]:
+    """Components that V does not determine, and the numerical rank of V.
+
+    V is scaled to unit diagonal first, so that a parameter is not judged by
+    its units; an eigenvalue of the scaled V at most ``c eps`` times the
+    largest (the rule of :func:`numpy.linalg.matrix_rank`) is zero at the
+    precision V is formed in. A component is not identifiable when its weight
+    in those null directions (the norm of its row of their basis) reaches
+    :data:`NULL_WEIGHT`: a zero column of the sensitivities, or columns that
+    are a combination of one another.
+
+    Parameters
+    ----------
+    V : ndarray, shape (c, c)
+        The information matrix ``sum Yz' Q Yz`` (symmetric, positive semi-definite).
+
+    Returns
+    -------
+    indices : ndarray of int
+        The components not identifiable, in order.
+    rank : int
+        The numerical rank of the scaled V.
+    """
+    c = V.shape[0]
+    if c == 0:
+        return np.zeros(0, dtype=int), 0
+    d = np.sqrt(np.clip(np.diag(V), 0.0, None))
+    # a zero diagonal means a zero row and column (V is semi-definite): leave it unscaled
+    scale = 1.0 / np.where(d > 0, d, 1.0)
+    lam, vec = np.linalg.eigh(0.5 * (V + V.T) * np.outer(scale, scale))
+    null = lam <= max(float(lam[-1]), 0.0) * c * np.finfo(float).eps
+    weight = np.linalg.norm(vec[:, null], axis=1)
+    return np.flatnonzero(weight >= NULL_WEIGHT), int(c - np.count_nonzero(null))
 
 
 def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarray],
@@ -94,6 +137,14 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     relative_threshold, correlation_threshold : float
         Flag standard errors above this fraction of ``|value|``, and pairs
         with ``|correlation|`` above this.
+
+    Notes
+    -----
+    Components in a null direction of V (:func:`not_identifiable`) get an
+    infinite standard error and a ``"not_identifiable"`` flag instead of
+    the other two: the pseudo-inverse alone would give a parameter the
+    outputs do not depend on a standard error of 0. ``covariance`` stays the
+    pseudo-inverse's, finite, for code that multiplies by it.
     """
     R = noise_covariance(residuals, masks)
     c = len(labels)
@@ -119,17 +170,23 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     P = Vinv @ F @ Vinv
     P = 0.5 * (P + P.T)
     se = np.sqrt(np.clip(np.diag(P), 0.0, None))
+    blind, rank = not_identifiable(V)
+    se[blind] = np.inf
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = P / np.outer(se, se)
     corr = np.where(np.isfinite(corr), corr, 0.0)
     np.fill_diagonal(corr, 1.0)
     flags = []
+    if blind.size:
+        flags.append(Flag.not_identifiable(tuple(labels[i] for i in blind), rank, c))
+    seen = np.ones(c, dtype=bool)
+    seen[blind] = False
     for i, lab in enumerate(labels):
-        if abs(values[i]) > 0 and se[i] > relative_threshold * abs(values[i]):
+        if seen[i] and abs(values[i]) > 0 and se[i] > relative_threshold * abs(values[i]):
             flags.append(Flag.relative_error(lab, se[i], values[i]))
     for i in range(c):
         for j in range(i + 1, c):
-            if abs(corr[i, j]) > correlation_threshold:
+            if seen[i] and seen[j] and abs(corr[i, j]) > correlation_threshold:
                 flags.append(Flag.correlation(labels[i], labels[j], corr[i, j]))
     return Uncertainty(list(labels), np.asarray(values, dtype=float), P, se, corr, R, coloured,
                        flags)

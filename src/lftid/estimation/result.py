@@ -21,14 +21,18 @@ class Flag:
     Attributes
     ----------
     kind : str
-        ``"relative_error"`` (a standard error above a fraction of the
-        estimate), ``"correlation"`` (a pair with ``|correlation|`` above the
-        threshold) or ``"text"`` (a flag read from a result written before
-        flags had a structure: only its text is known).
+        ``"not_identifiable"`` (components in a null direction of V: the data
+        do not determine them), ``"relative_error"`` (a standard error above
+        a fraction of the estimate), ``"correlation"`` (a pair with
+        ``|correlation|`` above the threshold) or ``"text"`` (a flag read
+        from a result written before flags had a structure: only its text is
+        known).
     components : tuple of str
-        The labels it concerns (one, or the correlated pair).
+        The labels it concerns (one, the correlated pair, or those V does not
+        determine).
     values : tuple of float
-        Its numbers: ``(standard error, estimate)`` for ``"relative_error"``,
+        Its numbers: ``(rank of V, its size)`` for ``"not_identifiable"``,
+        ``(standard error, estimate)`` for ``"relative_error"``,
         ``(correlation,)`` for ``"correlation"``.
     text : str
         The flag in words.
@@ -49,6 +53,16 @@ class Flag:
 
     def __contains__(self, part: str) -> bool:
         return part in self.text
+
+    @classmethod
+    def not_identifiable(cls, labels: tuple[str, ...], rank: int, size: int) -> Flag:
+        names = ", ".join(labels)
+        what = (f"{names} is not identifiable: the data do not determine it"
+                if len(labels) == 1 else
+                f"{names} are not identifiable: the data determine at most a combination "
+                "of them")
+        return cls("not_identifiable", tuple(labels), (float(rank), float(size)),
+                   f"{what} (V has rank {rank} of {size}); standard error unbounded")
 
     @classmethod
     def relative_error(cls, label: str, se: float, value: float) -> Flag:
@@ -195,15 +209,17 @@ class Estimate:
         Covariance of the estimate (Cramer-Rao bound, see
         :mod:`lftid.estimation.covariance`); NaN when it could not be formed.
     standard_errors : dict of str to float
-        Square roots of its diagonal, by label.
+        Square roots of its diagonal, by label; infinite for a component the
+        data do not determine (its ``"not_identifiable"`` flag).
     correlation : ndarray, shape (c, c)
     noise_covariance : ndarray, shape (r, r)
         Measurement-noise covariance ``R`` estimated from the residuals (diagonal).
     det_r : float
         ``det(R)`` at the estimate with maximum-likelihood weighting, else NaN.
     flags : list of Flag
-        Poorly determined parameters: large relative standard errors and
-        ``|correlation| > 0.95``, each with the components it concerns.
+        Poorly determined parameters: components V does not determine, large
+        relative standard errors and ``|correlation| > 0.95``, each with the
+        components it concerns; the summary stars exactly those components.
     warnings : list of str
         Other things to know (low Rcond of V, the automatic choice of states).
     n_simulations : int

@@ -15,9 +15,12 @@ from typing import Any
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from ..analysis.sweep.maps import ConvergenceMap
 from ..io.atomic import atomic_write_bytes
+from ..status import Status
 
 __all__ = [
     "figure_png",
@@ -32,6 +35,14 @@ __all__ = [
 ]
 
 _DPI = 110
+
+#: One marker and one line style per curve of a figure where curves end on one
+#: another (every parameter at 1 of its final value): 20 distinct pairs.
+_MARKERS = "os^vDPX*<>"
+_LINESTYLES = ("-", "--", ":", "-.")
+
+#: The grey of a map's cells that did not converge (or did not run).
+_GREY = "0.85"
 
 
 def figure_png(fig: Figure, dpi: int = _DPI) -> bytes:
@@ -55,6 +66,11 @@ def _finish(fig: Figure, path: str | os.PathLike | None) -> Figure:
 def _label(name: str, units: Mapping[str, str] | None) -> str:
     unit = (units or {}).get(name)
     return f"{name} [{unit}]" if unit else name
+
+
+def _time_label(units: Mapping[str, str] | None) -> str:
+    """The time axis: seconds unless ``units["t"]`` says otherwise (records are in s)."""
+    return f"time [{(units or {}).get('t') or 's'}]"
 
 
 def _stacked(n: int, title: str | None) -> tuple[Figure, list[Any]]:
@@ -82,7 +98,7 @@ def plot_fit(t: np.ndarray, measured: np.ndarray | None, fitted: np.ndarray,
     names : sequence of str
         Output names.
     units : mapping, optional
-        Units by output name (and ``"t"``).
+        Units by output name (and ``"t"``, default s).
     """
     fitted = np.atleast_2d(np.asarray(fitted, dtype=float).T).T
     fig, axes = _stacked(fitted.shape[1], title)
@@ -93,7 +109,7 @@ def plot_fit(t: np.ndarray, measured: np.ndarray | None, fitted: np.ndarray,
         ax.set_ylabel(_label(names[j], units))
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize="small", ncols=2)
-    axes[-1].set_xlabel(_label("t", units or {"t": "s"}))
+    axes[-1].set_xlabel(_time_label(units))
     return _finish(fig, path)
 
 
@@ -112,7 +128,7 @@ def plot_residuals(t: np.ndarray, residuals: np.ndarray, names: Sequence[str], *
         ax.text(0.99, 0.92, f"RMS {rms:.3g}", transform=ax.transAxes, ha="right", va="top",
                 fontsize="small")
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel(_label("t", units or {"t": "s"}))
+    axes[-1].set_xlabel(_time_label(units))
     return _finish(fig, path)
 
 
@@ -139,7 +155,9 @@ def plot_parameter_history(params: np.ndarray, names: Sequence[str], *,
         v = params[:, list(names).index(nm)]
         final = v[-1]
         scale = final if final != 0 and np.isfinite(final) else 1.0
-        ax.plot(steps, v / scale, "o" + ("-", "--", ":")[(k // 10) % 3], ms=3, lw=1.0,
+        # all end at 1: a marker and a line style of its own keep each one visible
+        ax.plot(steps, v / scale, marker=_MARKERS[k % len(_MARKERS)],
+                ls=_LINESTYLES[k % len(_LINESTYLES)], ms=4, lw=1.0, mfc="none",
                 color=f"C{k % 10}", label=nm)
     ax.axhline(1.0, color="0.3", lw=0.6)
     ax.set_xlabel("step (0: initial guess)")
@@ -209,7 +227,7 @@ def plot_convergence_map(cmap: Any, *, title: str | None = None,
     fig = Figure(figsize=(min(2.0 + 0.9 * nc, 16.0), 1.6 + 0.55 * nr), layout="constrained")
     ax = fig.subplots()
     steps = np.ma.masked_invalid(cmap.steps)
-    ax.imshow(np.zeros_like(cmap.steps), cmap=ListedColormap(["0.85"]), aspect="auto")
+    ax.imshow(np.zeros_like(cmap.steps), cmap=ListedColormap([_GREY]), aspect="auto")
     img = ax.imshow(steps, cmap="viridis_r", aspect="auto")
     for i in range(nr):
         for j in range(nc):
@@ -226,7 +244,35 @@ def plot_convergence_map(cmap: Any, *, title: str | None = None,
     if np.isfinite(cmap.steps).any():
         fig.colorbar(img, ax=ax, label="steps to convergence", shrink=0.9)
     ax.set_title(title or "convergence map")
+    entries = _map_legend(cmap, img.cmap(0.3))
+    fig.legend([h for h, _ in entries], [lab for _, lab in entries], loc="outside lower center",
+               ncols=min(len(entries), 4), fontsize="small", frameon=False)
     return _finish(fig, path)
+
+
+def _map_legend(cmap: ConvergenceMap, converged_colour: Any) -> list[tuple[Any, str]]:
+    """Legend entries ``(handle, label)`` for what the cells of ``cmap`` show, and only that."""
+    status = [str(v) for v in np.ravel(cmap.status)]
+    other = np.ravel(cmap.other_solution)
+    entries: list[tuple[Any, str]] = []
+    if Status.CONVERGED in status:
+        entries.append((Patch(color=converged_colour), "converged (number and colour: steps)"))
+    if any(st == Status.CONVERGED and o for st, o in zip(status, other, strict=True)):
+        entries.append((Line2D([], [], ls="", color="k", marker="$*$", ms=8),
+                        "n*: converged to another solution"))
+    for st in dict.fromkeys(status):  # in order of first appearance, once each
+        if st in ("", Status.CONVERGED):
+            continue
+        letter = Status.letter_of(st)
+        words = st.replace("_", " ") if letter != "?" else f"{st} (unknown status)"
+        # a tuple of handles is drawn overlaid: the letter on its grey cell
+        entries.append(((Patch(color=_GREY),
+                         Line2D([], [], ls="", color="k", marker=rf"$\mathbf{{{letter}}}$",
+                                ms=7)),
+                        f"{letter}: {words}"))
+    if "" in status:
+        entries.append((Patch(color=_GREY), "no run"))
+    return entries
 
 
 def plot_flutter(speeds: np.ndarray, damping: np.ndarray, frequency: np.ndarray, *,

@@ -12,6 +12,7 @@ import numpy as np
 from lftid.analysis.sweep import ConvergenceMap
 from lftid.report.plots import plot_convergence_map
 from lftid.simulate import simulate
+from lftid.status import Status
 
 from .outcomes import _line, _Outcome
 from .paper import PAPER_BE_UNIT, PAPER_TABLE4
@@ -59,13 +60,19 @@ def _table4(st: _Study, outcomes: Sequence[_Outcome], correct: dict[str, float])
         text = _md_table(["method", *(f"{b * be_true * PAPER_BE_UNIT:g}" for b in s.be_line)],
                          rows)
         cmap = _line_map(outcomes, grid, s.be_line, be_true)
-        name = st.figure(plot_convergence_map(cmap, title=f"Table 4: th = {th:g} th_true"),
-                         f"table4_{grid}.png")
+        same = _same_outcome(cmap)
+        if same is None:
+            name = st.figure(plot_convergence_map(cmap, title=f"Table 4: th = {th:g} th_true"),
+                             f"table4_{grid}.png")
+            picture = f"![Table 4]({name})"
+        else:
+            # a figure of one colour and one letter says nothing the sentence does not
+            picture = f"Every run on this grid ended the same: {same}; no figure is drawn."
         fine[grid] = {"th": th, "be0": [b * be_true for b in s.be_line],
                       "cells": {mt: r[1:] for mt, r in zip(METHODS, rows, strict=True)}}
         md += [f"Finer be grid, th = {th:g} th_true" + (
             " (a second th guess inside our model's region of convergence)"
-            if grid == "line_extra" else "") + ":", "", text, "", f"![Table 4]({name})", ""]
+            if grid == "line_extra" else "") + ":", "", text, "", picture, ""]
         if grid == "line":
             st.say(f"\nTable 4 (th = {th:g} th_true), ours beside the paper's\n" + side_text)
         st.say(f"\nTable 4, finer be grid, th = {th:g} th_true\n" + text)
@@ -146,6 +153,18 @@ def _adaptive_check(st: _Study, correct: Mapping[str, float],
         out[key] = float(np.mean((sim.y[:, 0] - st.record.y[:, 0]) ** 2))
         out[key + "_params"] = dict(est.params)
     return out
+
+
+def _same_outcome(cmap: ConvergenceMap) -> str | None:
+    """The one outcome of every cell, in words (``"D (diverged)"``); None if they differ."""
+    cells = {cmap.cell_text(i, j) for i in range(len(cmap.rows)) for j in range(len(cmap.cols))}
+    if len(cells) != 1:
+        return None
+    cell, status = cells.pop(), str(cmap.status.flat[0])
+    if status == Status.CONVERGED:
+        where = "another solution" if cmap.other_solution.flat[0] else "the correct solution"
+        return f"{cell} (converged to {where} in {int(cmap.steps.flat[0])} steps)"
+    return f"{cell} ({status.replace('_', ' ')})" if status else "no run"
 
 
 def _line_map(outcomes: Sequence[_Outcome], grid: str, be: Sequence[float],
