@@ -22,10 +22,10 @@ CELL = re.compile(r"^(\d+(\*[a-z]*)?|[DMLSFE])$")
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
-    """`lftid demo --quick --json`, run once for every test of this module."""
+    """`lftid demo --quick --json --progress`, run once for every test of this module."""
     out = tmp_path_factory.mktemp("uav-study")
-    result = CliRunner().invoke(cli, ["demo", "--quick", "--out", str(out), "--json"],
-                                catch_exceptions=False)
+    result = CliRunner().invoke(cli, ["demo", "--quick", "--out", str(out), "--json",
+                                      "--progress"], catch_exceptions=False)
     return out, result
 
 
@@ -36,6 +36,21 @@ def study(demo):
     res = json.loads((out / "results.json").read_text(),
                      parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     return out, res
+
+
+def test_the_demo_reports_every_stage_and_the_sweeps_runs_as_it_goes(demo, study):
+    # progress goes to stderr (CliRunner's is no terminal: lines, not a bar)
+    _, result = demo
+    err = result.stderr.splitlines()
+    starts = [ln for ln in err if ln.startswith("[") and ln.endswith(" ...")]
+    ends = [ln for ln in err if ln.startswith("[") and ": done in " in ln]
+    assert [ln.split("]")[0] for ln in starts] == [f"[{k}/9" for k in range(1, 10)]
+    assert len(ends) == 9 and "study so far" in ends[-1]
+    sweeps = [ln.strip() for ln in err if ln.strip().startswith("sweeps, ")]
+    assert any("0/90 runs (0 %)" in ln for ln in sweeps)  # the total, stated at the start
+    assert any("90/90 runs (100 %)" in ln and "runs/s" in ln and "done in" in ln
+               for ln in sweeps)
+    assert "lftid: interrupted" not in result.stderr
 
 
 def test_the_demo_command_prints_one_json_document(demo, study):
