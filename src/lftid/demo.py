@@ -22,6 +22,7 @@ from .cases.cubic_damper import (
 )
 from .estimation import estimate
 from .io.atomic import atomic_write_text
+from .studies.pages import STUDY_FILE, write_study_page
 from .studies.uav import run_study
 
 __all__ = ["DEFAULT_REPORT", "run_cubic_demo", "run_demo"]
@@ -66,7 +67,7 @@ def run_cubic_demo(out: str | os.PathLike | None = None, quiet: bool = False) ->
     Parameters
     ----------
     out : path, optional
-        Folder for ``results.json`` (written atomically).
+        Folder for ``results.json`` (written atomically) and its page ``report.html``.
     quiet : bool
         Print nothing.
 
@@ -94,5 +95,6 @@ def run_cubic_demo(out: str | os.PathLike | None = None, quiet: bool = False) ->
         print(f"{'status':<30}" + "".join(f"{results[m].status:>20}" for m in DEMO_METHODS))
     payload = {m: r.to_dict() for m, r in results.items()}
     if out is not None:
-        atomic_write_text(Path(out) / "results.json", json.dumps(payload, indent=1))
+        atomic_write_text(Path(out) / STUDY_FILE, json.dumps(payload, indent=1))
+        write_study_page(out, doc=payload)
     return payload

@@ -244,6 +244,24 @@ def test_report_of_a_folder_that_is_not_a_result(tmp_path):
     assert res.exit_code == 2 and "not a result folder" in res.stderr
 
 
+def test_report_of_a_folder_of_neither_kind_names_the_files_it_looked_for(tmp_path):
+    res = run("report", tmp_path)
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert "result.json" in res.stderr and "results.json" in res.stderr
+
+
+def test_report_of_a_demo_folder_writes_report_html(tmp_path):
+    out = tmp_path / "demo"
+    assert run("demo", "--cubic", "--out", out, "--quiet").exit_code == 0
+    (out / "report.html").unlink(missing_ok=True)  # the demo writes it: `lftid report` must too
+    res = run("report", out, "--json")
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout) == {"command": "report", "kind": "study",
+                                      "report": str(out / "report.html")}
+    page = (out / "report.html").read_text()
+    assert "cubic-damping oscillator" in page and "<th>Kogan</th>" in page
+
+
 def test_unwritable_output_folder_exits_2(tmp_path, cubic_toml):
     (tmp_path / "file").write_text("")
     cfg = write(tmp_path, "c.toml", cubic_toml())

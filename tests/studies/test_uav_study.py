@@ -399,3 +399,12 @@ def test_the_limit_cycle_against_be(study):
     assert amps == sorted(amps, reverse=True) and lco["log_slope"] < 0
     v = res["responses"]["linear"]["verdict"]
     assert set(v.values()) <= {"holds", "does not hold", "partly"}
+
+
+def test_the_quick_demo_writes_its_html_page_with_every_figure(demo, study):
+    out, res = study
+    assert json.loads(demo[1].stdout)["page"] == str(out / "report.html")
+    page = (out / "report.html").read_text()
+    assert len(re.findall(r"<img [^>]*src='data:image/png;base64,", page)) == len(res["figures"])
+    assert "Globalization aids with the initial state known" in page  # the known-x0 protocol
+    assert "missing from the folder" not in page

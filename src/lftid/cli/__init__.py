@@ -8,7 +8,7 @@
     lftid sweep CONFIG             many estimations over the [sweep] grid, on Dask
     lftid identifiability CONFIG   sensitivity / identifiability table
     lftid flutter CONFIG           flutter speed of the [flutter] section
-    lftid report RESULT            a result folder as a self-contained HTML page
+    lftid report RESULT            a result or study folder as a self-contained HTML page
 
 Every command takes ``--out DIR`` (where results go), ``--json`` (one JSON
 document on stdout and nothing else there), ``--quiet`` (nothing on stdout)

@@ -44,8 +44,9 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
     Responses, data, Tables 2-4, convergence maps with and without the
     globalization aids, iteration histories and whether the paper's
     conclusions hold; prints the tables and writes OUT/report.md (with PNG
-    figures) and OUT/results.json. Exit code 1 when a procedure started at
-    the true parameters fails to reach them (the study's sanity check).
+    figures), the same as one HTML page OUT/report.html, and OUT/results.json.
+    Exit code 1 when a procedure started at the true parameters fails to
+    reach them (the study's sanity check).
     """
     io = Output(as_json, quiet, progress)
     folder = out or Path("out") / "demo"
@@ -54,9 +55,9 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
         with resumable("run it again (it takes seconds)"):
             payload = run_cubic_demo(folder, quiet=quiet or as_json)
         converged = all(bool(v.get("converged")) for v in payload.values())
-        io.say(f"\nresults: {folder / 'results.json'}")
+        io.say(f"\nresults: {folder / 'results.json'}; page: {folder / 'report.html'}")
         io.result({"command": "demo", "study": "cubic", "out": str(folder),
-                   "converged": converged,
+                   "page": str(folder / "report.html"), "converged": converged,
                    "results": {m: estimate_brief(d) for m, d in payload.items()}})
         return EXIT_OK if converged else EXIT_NOT_CONVERGED
     again = " ".join(["lftid demo", *(["--quick"] if quick else []), "--resume",
@@ -66,9 +67,11 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
                        resume=resume)
     truth = res["table4"]["truth_start"]
     converged = bool(truth) and all(v == "truth" for v in truth.values())
-    io.say(f"\nreport: {folder / 'report.md'}; results: {folder / 'results.json'}")
+    io.say(f"\nreport: {folder / 'report.md'} and {folder / 'report.html'}; results: "
+           f"{folder / 'results.json'}")
     io.result({"command": "demo", "study": "uav", "quick": bool(res.get("quick")),
                "out": str(folder), "report": str(folder / "report.md"),
+               "page": str(folder / "report.html"),
                "converged": converged, "truth_start": truth,
                "table4": res["table4"]["paper_grid"], "best_aid": res["aids"]["best"],
                "conclusions": res["verdict"]["overall"],

@@ -1,4 +1,4 @@
-"""``lftid report RESULT``: a result folder as one self-contained HTML page."""
+"""``lftid report RESULT``: a result or study folder as one self-contained HTML page."""
 
 from __future__ import annotations
 
@@ -6,17 +6,17 @@ from pathlib import Path
 
 import click
 
-from ..io.results import load_result
-from ..report import write_report
+from ..studies.pages import write_any_report
 from .output import EXIT_OK, Output, common_options, guard
 
 __all__ = ["report"]
 
 
-@click.command(short_help="A result folder as one HTML page.", epilog="""\b
+@click.command(short_help="A result or study folder as one HTML page.", epilog="""\b
 Examples:
   lftid report out/cubic                 # writes out/cubic/report.html
-  lftid report out/sweep --out reports/  # writes reports/report.html""")
+  lftid report out/sweep --out reports/  # writes reports/report.html
+  lftid report out/demo                  # the study of `lftid demo`""")
 @click.argument("result")
 @common_options("the RESULT folder")
 @guard
@@ -27,12 +27,14 @@ def report(result: str, out: Path | None, as_json: bool, quiet: bool,
     The page (report.html) embeds its figures: measured against model
     outputs, residuals, parameter and cost history, convergence map or
     ranking, with the tables of estimates, the status and the options.
+    RESULT may also be the folder of `lftid demo` (its results.json): the
+    page shows the study's tables beside the paper's, its figures and
+    verdicts.
     """
     io = Output(as_json, quiet, progress)
-    res = load_result(result)
     with io.bar(total=1, unit="page", desc="lftid report") as bar:
-        page = write_report(res.path, out)
+        kind, page = write_any_report(result, out)
         bar.update(1)
     io.say(f"report: {page}")
-    io.result({"command": "report", "kind": res.kind, "report": str(page)})
+    io.result({"command": "report", "kind": kind, "report": str(page)})
     return EXIT_OK

@@ -56,6 +56,7 @@ __all__ = [
     "save_result",
     "save_simulation",
     "to_jsonable",
+    "unfinished_sweep_hint",
 ]
 
 RESULT_SCHEMA = "lftid.result"
@@ -269,11 +270,8 @@ def load_result(path: str | os.PathLike) -> Result:
     folder = p.parent if p.is_file() else p
     file = p if p.is_file() else p / RESULT_FILE
     if not file.is_file():
-        hint = ""
-        if (folder / "sweep.json").is_file():
-            hint = (" It holds an unfinished sweep: finish it with `lftid sweep CONFIG --out "
-                    f"{folder} --resume`.")
-        raise ResultError(f"{folder}: not a result folder (no {RESULT_FILE}).{hint}")
+        raise ResultError(f"{folder}: not a result folder (no {RESULT_FILE})."
+                          + unfinished_sweep_hint(folder))
     try:
         doc = json.loads(file.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -306,6 +304,14 @@ def load_result(path: str | os.PathLike) -> Result:
         except Exception as exc:  # numpy and zipfile raise many kinds on a corrupt file
             raise ResultError(f"{npz}: cannot read it: {exc}") from None
     return Result(folder, kind, doc, arrays)
+
+
+def unfinished_sweep_hint(folder: str | os.PathLike) -> str:
+    """Advice for a folder without ``result.json`` that holds an unfinished sweep, else ""."""
+    if (Path(folder) / "sweep.json").is_file():
+        return (" It holds an unfinished sweep: finish it with `lftid sweep CONFIG --out "
+                f"{folder} --resume`.")
+    return ""
 
 
 _REQUIRED = {"simulate": ("runs", "success"), "sweep": ("n_runs", "n_converged", "map", "table")}

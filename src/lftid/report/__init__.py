@@ -2,7 +2,8 @@
 
 :mod:`lftid.report.plots` draws the figures (measured against model outputs,
 residuals, parameter and cost history, sensitivity ranking, convergence map);
-:func:`write_report` turns a result folder into one self-contained HTML page.
+:func:`write_report` turns a result folder into one self-contained HTML page,
+built of the pieces of :mod:`lftid.report.page` (the study pages use them too).
 """
 
 from .html import REPORT_FILE, render_report, write_report

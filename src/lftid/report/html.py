@@ -3,12 +3,12 @@
 The page has no external references: the figures are PNG images embedded as
 base64 data, the style sheet is inline. It shows the status, the tables of
 estimates, the figures of :mod:`lftid.report.plots` and the options and
-resolved configuration that repeat the run.
+resolved configuration that repeat the run. The skeleton, style and pieces are
+:mod:`lftid.report.page`'s, shared with the study pages (:mod:`lftid.studies.pages`).
 """
 
 from __future__ import annotations
 
-import base64
 import html
 import json
 import os
@@ -23,28 +23,17 @@ from ..io.atomic import atomic_write_text
 from ..io.results import Result, load_result
 from ..io.tomltext import to_toml
 from . import plots
+from .page import cell as _cell
+from .page import details as _details
+from .page import document
+from .page import img as _img
+from .page import num as _num
+from .page import status_line as _status_line
+from .page import table as _table
 
 __all__ = ["REPORT_FILE", "render_report", "write_report"]
 
 REPORT_FILE = "report.html"
-
-_CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
-       max-width: 70em; padding: 0 1em; color: #222; line-height: 1.4; }
-h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { margin-top: 1.6em; border-bottom:
-1px solid #ddd; padding-bottom: 0.2em; } h3 { margin-bottom: 0.3em; }
-table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.92em; }
-th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
-th { background: #f3f3f3; } td.l, th.l { text-align: left; }
-.status { display: inline-block; padding: 0.15em 0.6em; border-radius: 0.3em;
-          color: white; font-weight: bold; }
-.ok { background: #2e7d32; } .bad { background: #c62828; } .warn { background: #ef6c00; }
-.muted { color: #666; } img { max-width: 100%; } pre { background: #f7f7f7; padding: 0.8em;
-overflow-x: auto; font-size: 0.85em; border: 1px solid #e3e3e3; }
-details { margin: 0.6em 0; } summary { cursor: pointer; font-weight: bold; }
-td.map { text-align: center; min-width: 2.2em; } td.conv { background: #e8f5e9; }
-td.fail { background: #eeeeee; }
-"""
 
 
 def write_report(path: str | os.PathLike, out: str | os.PathLike | None = None) -> Path:
@@ -103,10 +92,7 @@ def render_report(result: Result) -> str:
         body.append("<p>The resolved configuration (defaults filled in, paths absolute); "
                     f"<code>{html.escape(again)}</code> repeats the run.</p>")
         body.append(_details("configuration", f"<pre>{html.escape(_to_toml(cfg))}</pre>"))
-    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
-            f"<title>lftid {html.escape(result.kind)}: {html.escape(str(title))}</title>"
-            f"<style>{_CSS}</style></head><body>\n" + "\n".join(body)
-            + "\n</body></html>\n")
+    return document(f"lftid {result.kind}: {title}", body)
 
 
 # -- sections ------------------------------------------------------------------------------
@@ -302,42 +288,6 @@ def _record_figures(result: Result, names: Sequence[str], fitted_label: str) -> 
     return out
 
 
-def _img(fig: Any) -> str:
-    data = base64.b64encode(plots.figure_png(fig)).decode("ascii")
-    return f"<p><img alt='figure' src='data:image/png;base64,{data}'></p>"
-
-
-def _table(head: Sequence[str], rows: Sequence[Sequence[Any]],
-           left: Sequence[int] = ()) -> str:
-    def cell(tag: str, j: int, v: Any) -> str:
-        cls = " class='l'" if j in left else ""
-        return f"<{tag}{cls}>{html.escape(str(v))}</{tag}>"
-
-    h = "".join(cell("th", j, v) for j, v in enumerate(head))
-    b = "".join("<tr>" + "".join(cell("td", j, v) for j, v in enumerate(r)) + "</tr>"
-                for r in rows)
-    return f"<table><tr>{h}</tr>{b}</table>"
-
-
-def _details(summary: str, inner: str) -> str:
-    return f"<details><summary>{html.escape(summary)}</summary>{inner}</details>"
-
-
-def _status_line(status: str, message: str, cls: str | None = None) -> str:
-    cls = cls or {"converged": "ok", "success": "ok", "max_steps": "warn"}.get(status, "bad")
-    return (f"<p><span class='status {cls}'>{html.escape(status)}</span> "
-            f"{html.escape(message)}</p>")
-
-
-def _num(v: Any) -> str:
-    if v is None:
-        return ""
-    try:
-        return f"{float(v):.8g}"
-    except (TypeError, ValueError):
-        return str(v)
-
-
 def _float(v: Any) -> float:
     try:
         return float(v)
@@ -350,14 +300,6 @@ def _relative(se: Any, v: Any) -> str:
         return f"{100.0 * abs(float(se) / float(v)):.1f}%"
     except (TypeError, ValueError, ZeroDivisionError):
         return ""
-
-
-def _cell(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if v is None:
-        return ""
-    return str(v)
 
 
 def _fmt(v: Any) -> str:

@@ -1,4 +1,7 @@
-"""The study's Markdown and JSON output: tables, numbers, ``report.md`` and ``results.json``."""
+"""The study's Markdown and JSON output: tables, numbers, ``report.md`` and ``results.json``.
+
+``report.html``, the same results as one page, is :mod:`.page`'s.
+"""
 
 from __future__ import annotations
 
@@ -11,11 +14,12 @@ import numpy as np
 from lftid.io.atomic import atomic_write_text
 from lftid.io.jsonable import to_jsonable
 
+from .page import write_uav_page
 from .state import _Study
 
 
 def _write(st: _Study) -> dict[str, Any]:
-    """Write ``results.json`` and ``report.md``; returns what ``results.json`` holds."""
+    """Write ``results.json``, ``report.md`` and ``report.html``; returns results.json's."""
     t = st.timings
     st.md += ["## Timings", "",
               _md_table(["stage", "wall time [s]"], [[k, f"{v:.1f}"] for k, v in t.items()]),
@@ -25,6 +29,7 @@ def _write(st: _Study) -> dict[str, Any]:
     doc = _clean(st.results)
     atomic_write_text(st.out / "results.json", json.dumps(doc, indent=1, allow_nan=False))
     atomic_write_text(st.out / "report.md", "\n".join(st.md))
+    write_uav_page(st.out, doc)  # the same results as one HTML page (`lftid report`)
     return doc
 
 
