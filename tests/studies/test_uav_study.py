@@ -453,3 +453,12 @@ def test_ctrl_c_on_the_demo_ends_cleanly_says_how_to_resume_and_exits_130(tmp_pa
     # the progress said where the study was: a stage line and a sweep line
     assert "[6/9] sweeps of the paper's protocol" in text and "runs (" in text, text
     assert len(list(runs.glob("*.json"))) >= 3
+
+
+def test_the_quick_demo_writes_its_html_page_with_every_figure(demo, study):
+    out, res = study
+    assert json.loads(demo[1].stdout)["page"] == str(out / "report.html")
+    page = (out / "report.html").read_text()
+    assert len(re.findall(r"<img [^>]*src='data:image/png;base64,", page)) == len(res["figures"])
+    assert "Globalization aids with the initial state known" in page  # the known-x0 protocol
+    assert "missing from the folder" not in page
