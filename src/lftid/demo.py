@@ -35,7 +35,7 @@ DEFAULT_REPORT = "lftid-report"
 
 def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick: bool = False,
              workers: int | None = None, resume: bool = False,
-             progress: bool | None = None) -> dict[str, Any]:
+             progress: bool | None = None, complete: bool = False) -> dict[str, Any]:
     """The paper's numerical study (section VI) on the generic UAV.
 
     Parameters
@@ -54,6 +54,8 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
         are read back, not run again.
     progress : bool, optional
         Stages and sweep progress on stderr; None: unless ``quiet``.
+    complete : bool
+        The complete comparison of the aids (every aid, a 15 x 15 map).
 
     Returns
     -------
@@ -61,7 +63,7 @@ def run_demo(out: str | os.PathLike | None = None, quiet: bool = False, *, quick
         The content of ``results.json`` (see :func:`~lftid.studies.uav.run_study`).
     """
     return run_study(DEFAULT_REPORT if out is None else out, quick=quick, quiet=quiet,
-                     workers=workers, resume=resume, progress=progress)
+                     workers=workers, resume=resume, progress=progress, complete=complete)
 
 
 def run_cubic_demo(out: str | os.PathLike | None = None, quiet: bool = False) -> dict:

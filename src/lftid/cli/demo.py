@@ -23,12 +23,15 @@ __all__ = ["demo"]
 @click.command(short_help="Run the built-in demonstration: the paper's study on the UAV.",
                epilog="""\b
 Examples:
-  lftid demo                          the whole study (about 4 min on 2 cores), report in out/demo
+  lftid demo                          the study (DEMO_TIME on 2 cores), report in out/demo
   lftid demo --resume                 continue an interrupted study, nothing run twice
-  lftid demo --quick --out out/quick  a much smaller version (under a minute)
+  lftid demo --complete --out out/all every aid on a 15 x 15 map (COMPLETE_TIME)
+  lftid demo --quick --out out/quick  a much smaller version (QUICK_TIME)
   lftid demo --cubic --json           the small cubic-damping example""")
 @click.option("--quick", is_flag=True,
               help="A much smaller study (the paper's be grid only, a 3 x 3 map, one aid).")
+@click.option("--complete", is_flag=True,
+              help="The complete comparison of the aids: five aids, a 15 x 15 map.")
 @click.option("--cubic", is_flag=True,
               help="Identify the small cubic-damping oscillator instead of the UAV study.")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
@@ -37,7 +40,7 @@ Examples:
               help="Continue an interrupted study in OUT: finished estimations are read back.")
 @common_options("out/demo")
 @guard
-def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
+def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
          as_json: bool, quiet: bool, progress: bool | None) -> int:
     """Reproduce the paper's numerical study (section VI) on the generic UAV.
 
@@ -50,6 +53,8 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
     """
     io = Output(as_json, quiet, progress)
     folder = out or Path("out") / "demo"
+    if sum((quick, complete, cubic)) > 1:
+        raise click.UsageError("choose one of --quick, --complete and --cubic.")
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:
         with resumable("run it again (it takes seconds)"):
@@ -60,16 +65,18 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
                    "page": str(folder / "report.html"), "converged": converged,
                    "results": {m: estimate_brief(d) for m, d in payload.items()}})
         return EXIT_OK if converged else EXIT_NOT_CONVERGED
-    again = " ".join(["lftid demo", *(["--quick"] if quick else []), "--resume",
+    again = " ".join(["lftid demo", *(["--quick"] if quick else []),
+                      *(["--complete"] if complete else []), "--resume",
                       *([f"--out {folder}"] if out is not None else [])])
     with resumable(f"the finished estimations are kept in {folder}; continue with `{again}`"):
         res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers,
-                       resume=resume, progress=progress)
+                       resume=resume, progress=progress, complete=complete)
     truth = res["table4"]["truth_start"]
     converged = bool(truth) and all(v == "truth" for v in truth.values())
     io.say(f"\nreport: {folder / 'report.md'} and {folder / 'report.html'}; results: "
            f"{folder / 'results.json'}")
     io.result({"command": "demo", "study": "uav", "quick": bool(res.get("quick")),
+               "version": res.get("version"),
                "out": str(folder), "report": str(folder / "report.md"),
                "page": str(folder / "report.html"),
                "converged": converged, "truth_start": truth,

@@ -123,9 +123,12 @@ def _version(doc: Mapping[str, Any]) -> tuple[str, str, str]:
     if doc.get("quick"):
         return "quick version", "warn", "lftid demo --quick"
     # settings as results.json holds them (tuples as lists), to compare with the file's
-    full = json.loads(json.dumps(to_jsonable(asdict(StudySettings()), strict=True)))
-    if doc.get("settings") == full:
-        return "full version", "ok", "lftid demo"
+    for label, settings, command in (("standard version", StudySettings(), "lftid demo"),
+                                     ("complete version", StudySettings.complete(),
+                                      "lftid demo --complete")):
+        if doc.get("settings") == json.loads(json.dumps(to_jsonable(asdict(settings),
+                                                                    strict=True))):
+            return label, "ok", command
     return "own settings", "warn", "lftid.studies.uav.run_study(settings=...)"
 
 

@@ -39,7 +39,8 @@ _STAGES = {
 
 def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quiet: bool = False,
               workers: int | None = None, *, settings: StudySettings | None = None,
-              resume: bool = False, progress: bool | None = None) -> dict[str, Any]:
+              resume: bool = False, progress: bool | None = None,
+              complete: bool = False) -> dict[str, Any]:
     """Run the paper's section VI study on the generic UAV and write the report.
 
     Parameters
@@ -55,7 +56,7 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
         Dask workers for the sweeps (default ``min(2, cpu_count)`` worker
         processes; 0 runs them in a plain loop here).
     settings : StudySettings, optional
-        Overrides ``quick``.
+        Overrides ``quick`` and ``complete``.
     resume : bool
         Continue an interrupted study in ``out``. Every sweep writes each
         finished estimation to ``out/sweeps/`` as it completes; with
@@ -72,13 +73,18 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
         timings.
     """
     t_start = time.perf_counter()
-    s = settings or (StudySettings.quick() if quick else StudySettings())
+    if quick and complete:
+        raise ValueError("`quick` and `complete` exclude each other.")
+    version = ("custom" if settings is not None else "quick" if quick else
+               "complete" if complete else "standard")
+    s = settings or (StudySettings.quick() if quick else
+                     StudySettings.complete() if complete else StudySettings())
     st = _Study(Path(out), s, quiet, resume=resume, progress=progress_mode(progress, quiet))
     st.out.mkdir(parents=True, exist_ok=True)
     if not resume:
         shutil.rmtree(st.sweeps, ignore_errors=True)
     st.say(f"lftid demo: the paper's section VI study on the generic UAV "
-           f"({'quick' if quick and settings is None else 'full'} version) -> {st.out}")
+           f"({version} version) -> {st.out}")
 
     stages = list(_STAGES) if s.known_x0 else [k for k in _STAGES if k != "aids_known_x0"]
 
@@ -111,7 +117,8 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
     st.results["notes"] = st.notes
     st.results["figures"] = st.figures
     st.results["settings"] = _clean(asdict(s))
-    st.results["quick"] = bool(quick and settings is None)
+    st.results["quick"] = version == "quick"
+    st.results["version"] = version
     st.results["runs_read_back"] = st.reused
     if st.reused:
         st.notes.append(f"{st.reused} estimations were read back from an interrupted run "

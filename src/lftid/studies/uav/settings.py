@@ -87,12 +87,13 @@ class StudySettings:
         region (see the 2-D map), so that the be axis also shows something
         where the paper's 1.5 gives only divergence; None: not run.
     map_size : int
-        Points per axis of the 2-D map.
+        Points per axis of the 2-D map (11; 15 in :meth:`complete`).
     map_th, map_be : (float, float)
         Ranges of the map's factors (log-spaced).
     aids : tuple of str
         Keys of :data:`AIDS` compared with the plain procedures in the
-        paper's protocol (IC set 3 from x0 = 0).
+        paper's protocol (IC set 3 from x0 = 0): lftid's default strategy
+        and the explicit aid that did best in the complete comparison.
     known_x0_aids : tuple of str
         The same with the data's initial state known; that protocol runs on
         the be line and the coarse map only.
@@ -121,11 +122,11 @@ class StudySettings:
     be_line: tuple[float, ...] = _factors(0.5, 5.0, 0.25)
     be_table2: float = 2.0
     th_extra: float | None = 1.1
-    map_size: int = 15
+    map_size: int = 11
     map_th: tuple[float, float] = (0.3, 3.0)
     map_be: tuple[float, float] = (0.3, 5.0)
-    aids: tuple[str, ...] = ("backtracking+LM", "backtracking+LM+bounds", "continuation",
-                             "continuation+backtracking+LM+bounds")
+    # lftid's default strategy and the best explicit aid of the complete comparison
+    aids: tuple[str, ...] = ("auto", "continuation+backtracking+LM+bounds")
     known_x0_aids: tuple[str, ...] = ("fine continuation+backtracking+LM+bounds",)
     aid_map_stride: int = 2
     known_x0: bool = True
@@ -149,6 +150,15 @@ class StudySettings:
             raise ValueError(f"`lco_be_factors` must contain 1; got {self.lco_be_factors}.")
         if self.aid_map_stride < 1:
             raise ValueError(f"`aid_map_stride` must be >= 1, got {self.aid_map_stride}.")
+
+    @classmethod
+    def complete(cls) -> StudySettings:
+        """The complete comparison (``lftid demo --complete``): a 15 x 15 map, five aids.
+
+        About three times the default's estimations (2535 against some 1200).
+        """
+        return cls(map_size=15, aids=("auto", "backtracking+LM", "backtracking+LM+bounds",
+                                      "continuation", "continuation+backtracking+LM+bounds"))
 
     @classmethod
     def quick(cls) -> StudySettings:
