@@ -1,15 +1,19 @@
 """Names of signals, parameters and keys: defaults, validation, "did you mean".
 
 The lowest layer of the package: records, models, configuration and the
-command line all name things, and all check and suggest names the same way.
+command line all name things, and all check and suggest names the same way,
+and show the values they name the same way in messages (:func:`shown`).
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable, Sequence
+from typing import Any
 
-__all__ = ["KeyedError", "check_names", "default_names", "suggest"]
+import numpy as np
+
+__all__ = ["KeyedError", "check_names", "default_names", "shown", "suggest"]
 
 
 def default_names(prefix: str, count: int) -> tuple[str, ...]:
@@ -54,6 +58,29 @@ def suggest(name: object, known: Iterable[object]) -> str:
     """``" (did you mean 'x'?)"`` for the known name closest to `name`, or ``""``."""
     match = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)
     return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python numbers and lists."""
+    if isinstance(value, np.generic | np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return tuple(_plain(v) for v in value)
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` as a message shows it: numbers plain (``4.9``, not ``np.float64(4.9)``).
+
+    numpy 2 writes its scalars as ``np.float64(4.9)``; a message meant for the
+    user says ``4.9``. Floats keep their shortest exact form (``repr``), so two
+    close values stay apart.
+    """
+    return repr(_plain(value))
 
 
 class KeyedError(ValueError):

@@ -6,7 +6,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .names import check_names
+from .names import check_names, shown
 
 __all__ = ["INTERPOLATIONS", "Record"]
 
@@ -59,7 +59,8 @@ class Record:
             i = int(np.flatnonzero(dt <= 0)[0])
             kind = "duplicated" if dt[i] == 0 else "decreasing"
             raise ValueError(f"`t` must be strictly increasing; it is {kind} at index {i + 1} "
-                             f"(t[{i}] = {t_arr[i]!r}, t[{i + 1}] = {t_arr[i + 1]!r}).")
+                             f"(t[{i + 1}] = {shown(t_arr[i + 1])} follows t[{i}] = "
+                             f"{shown(t_arr[i])}).")
         if interpolation not in INTERPOLATIONS:
             raise ValueError(f"`interpolation` must be one of {INTERPOLATIONS}, "
                              f"got {interpolation!r}.")

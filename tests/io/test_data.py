@@ -72,6 +72,14 @@ def test_time_not_increasing(tmp_path, times, word):
         load_record(f, inputs=["u"], outputs=["y"])
 
 
+def test_decreasing_time_names_the_time_column_and_the_file(tmp_path):
+    f = write(tmp_path / "run1.csv", "time,u,y\n0,1,1\n0.5,1,1\n1.5,1,1\n1.2,1,1\n2,1,1\n")
+    with pytest.raises(DataError) as info:
+        load_record(f, time="time", inputs=["u"], outputs=["y"])
+    assert str(info.value) == (f"time column 'time' of {f} must be strictly increasing: "
+                               "t[3] = 1.2 follows t[2] = 1.5 (decreasing at row 3 (line 5)).")
+
+
 def test_nonfinite_time_input_and_infinite_output(tmp_path):
     f = write(tmp_path / "a.csv", "t,u,y\n0,1,1\nnan,1,1\n2,1,1\n")
     with pytest.raises(DataError, match="time channel 't' has a non-finite"):

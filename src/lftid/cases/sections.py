@@ -91,6 +91,7 @@ from ..ase.aero import quasi_steady_section
 from ..models.lft import LFTModel
 from ..models.nonlinear import Cubic, Freeplay
 from ..models.parametric import AffineMatrix
+from ..names import shown
 from ..record import Record
 from ..simulate import simulate
 from .excitation import schroeder_multisine
@@ -233,7 +234,7 @@ def _lft(data: Mapping[str, float], springs: Sequence[float], free: Mapping[str,
 def _check_speed(speed: float | None, data: Mapping[str, float]) -> float:
     U = data["speed"] if speed is None else float(speed)
     if not (math.isfinite(U) and U >= 0.0):
-        raise ValueError(f"`speed` must be finite and >= 0 [m/s], got {speed!r}.")
+        raise ValueError(f"`speed` must be finite and >= 0 [m/s], got {shown(speed)}.")
     return U
 
 

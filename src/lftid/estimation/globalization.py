@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..names import shown
+
 __all__ = ["Backtracking", "Blend", "Continuation", "LevenbergMarquardt", "Segments",
            "observed_states"]
 
@@ -57,9 +59,10 @@ class Backtracking:
 
     def __post_init__(self):
         if not 0 < self.shrink < 1:
-            raise ValueError(f"Backtracking.shrink must be in (0, 1), got {self.shrink!r}.")
+            raise ValueError(f"Backtracking.shrink must be in (0, 1), got {shown(self.shrink)}.")
         if not 0 < self.min_step <= 1:
-            raise ValueError(f"Backtracking.min_step must be in (0, 1], got {self.min_step!r}.")
+            raise ValueError("Backtracking.min_step must be in (0, 1], got "
+                             f"{shown(self.min_step)}.")
 
 
 @dataclass(frozen=True)
@@ -116,7 +119,8 @@ class Segments:
 
     def __post_init__(self):
         if int(self.count) != self.count or self.count < 1:
-            raise ValueError(f"Segments.count must be a positive integer, got {self.count!r}.")
+            raise ValueError("Segments.count must be a positive integer, got "
+                             f"{shown(self.count)}.")
         if not (self.penalty > 0 and self.growth >= 1):
             raise ValueError("Segments needs penalty > 0 and growth >= 1.")
 
@@ -129,7 +133,7 @@ class Blend:
 
     def __post_init__(self):
         if not 0 <= self.beta <= 1:
-            raise ValueError(f"Blend.beta must be in [0, 1], got {self.beta!r}.")
+            raise ValueError(f"Blend.beta must be in [0, 1], got {shown(self.beta)}.")
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,7 @@ class Continuation:
         if self.max_steps is not None and (int(self.max_steps) != self.max_steps
                                            or self.max_steps < 1):
             raise ValueError("Continuation.max_steps must be a positive integer or None, got "
-                             f"{self.max_steps!r}.")
+                             f"{shown(self.max_steps)}.")
 
 
 def observed_states(model, w: np.ndarray, n_inputs: int) -> dict[int, int]:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..names import shown
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .strategy import AUTO, Auto
 
@@ -177,7 +178,8 @@ class EstimateOptions:
 
     def __post_init__(self):
         if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise ValueError(f"`max_steps` must be a positive integer, got {self.max_steps!r}.")
+            raise ValueError("`max_steps` must be a positive integer, got "
+                             f"{shown(self.max_steps)}.")
         object.__setattr__(self, "max_steps", int(self.max_steps))
         if self.continuation is not None and not isinstance(self.continuation, Continuation):
             raise TypeError("`continuation` must be a Continuation.")
@@ -219,7 +221,7 @@ class EstimateOptions:
         for name, value in (("tol", self.tol), ("cost_tol", self.cost_tol),
                             ("blowup", self.blowup)):
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"`{name}` must be a positive number, got {value!r}.")
+                raise ValueError(f"`{name}` must be a positive number, got {shown(value)}.")
         if self.stop not in ("parameters", "cost"):
             raise ValueError(f"`stop` must be 'parameters' or 'cost', got {self.stop!r}.")
         if self.ml and self.weights != "ml":
@@ -227,7 +229,7 @@ class EstimateOptions:
         for name, value in (("rcond_warning", self.rcond_warning),
                             ("auto_rcond", self.auto_rcond)):
             if not (np.isfinite(value) and 0 < value < 1):
-                raise ValueError(f"`{name}` must be in (0, 1), got {value!r}.")
+                raise ValueError(f"`{name}` must be in (0, 1), got {shown(value)}.")
 
     @property
     def ml(self) -> bool:

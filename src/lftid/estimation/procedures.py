@@ -24,6 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from math import comb
 
+from ..names import shown
+
 __all__ = [
     "KOGAN",
     "KOGAN_EQ42",
@@ -138,7 +140,7 @@ class Procedure:
             raise ValueError(f"procedure {self.name!r}: conditions (32) give order {achieved},"
                              f" not the {self.order} declared.")
         if int(steps) != steps or steps < 1:
-            raise ValueError(f"`steps` must be a positive integer, got {steps!r}.")
+            raise ValueError(f"`steps` must be a positive integer, got {shown(steps)}.")
         object.__setattr__(self, "order", self.order or achieved)
         object.__setattr__(self, "steps", int(steps))
         object.__setattr__(self, "condition_residuals", residuals)

@@ -50,6 +50,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..models.base import Model
+from ..names import shown
 from ..record import Record
 from .aids import merge
 from .globalization import Backtracking, Continuation, LevenbergMarquardt, observed_states
@@ -102,18 +103,18 @@ class Auto:
         for name in ("restarts", "screen", "seed"):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 0:
-                raise ValueError(f"Auto.{name} must be an integer >= 0, got {v!r}.")
+                raise ValueError(f"Auto.{name} must be an integer >= 0, got {shown(v)}.")
             object.__setattr__(self, name, int(v))
         if self.restarts > self.screen:
             raise ValueError(f"Auto.restarts = {self.restarts} exceeds Auto.screen = "
                              f"{self.screen}, the starts it is chosen from.")
         if not (np.isfinite(self.spread) and self.spread > 1):
-            raise ValueError(f"Auto.spread must be a number > 1, got {self.spread!r}.")
+            raise ValueError(f"Auto.spread must be a number > 1, got {shown(self.spread)}.")
         if not (np.isfinite(self.cycles) and self.cycles >= 0):
-            raise ValueError(f"Auto.cycles must be a number >= 0, got {self.cycles!r}.")
+            raise ValueError(f"Auto.cycles must be a number >= 0, got {shown(self.cycles)}.")
         if not 0 <= self.damping_ratio <= 1:
             raise ValueError(f"Auto.damping_ratio must be in [0, 1], got "
-                             f"{self.damping_ratio!r}.")
+                             f"{shown(self.damping_ratio)}.")
         if not isinstance(self.continuation, Continuation):
             raise TypeError("Auto.continuation must be a Continuation.")
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..names import suggest
+from ..names import shown, suggest
 from ..record import INTERPOLATIONS, Record
 from .atomic import atomic_write_text
 
@@ -296,7 +296,7 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         raise DataError(f"{p}: the time channel {time!r} has a non-finite value "
-                        f"({t[bad[0]]!r}) at {table.where(int(bad[0]))}.")
+                        f"({shown(t[bad[0]])}) at {table.where(int(bad[0]))}.")
     t, u_cols, y_cols, row_offset = _windowed(p, t, u_cols, y_cols, window)
     _check_increasing(table, time, t, row_offset)
     _check_inputs(table, in_map, u_cols, t, row_offset)
@@ -362,9 +362,12 @@ def _check_increasing(table: ChannelTable, time: ChannelRef, t: np.ndarray,
     if bad.size:
         i = int(bad[0])
         kind = "duplicated" if dt[i] == 0 else "decreasing"
-        raise DataError(f"{table.path}: the time channel {time!r} is not strictly increasing: "
-                        f"it is {kind} at {table.where(row_offset + i + 1)} (t = {t[i]!r} then "
-                        f"{t[i + 1]!r} s).")
+        row = row_offset + i + 1
+        # "column" for the text formats, whose channels are the columns of a table
+        what = "column" if table.format in ("csv", "table") else "channel"
+        raise DataError(f"time {what} {time!r} of {table.path} must be strictly increasing: "
+                        f"t[{row}] = {shown(t[i + 1])} follows t[{row - 1}] = {shown(t[i])} "
+                        f"({kind} at {table.where(row)}).")
 
 
 def _check_inputs(table: ChannelTable, in_map: Mapping[str, ChannelRef], u_cols: list[np.ndarray],
@@ -374,7 +377,7 @@ def _check_inputs(table: ChannelTable, in_map: Mapping[str, ChannelRef], u_cols:
         if bad.size:
             i = int(bad[0])
             raise DataError(f"{table.path}: input {signal!r} (channel {ref!r}) has a non-finite "
-                            f"sample ({col[i]!r}) at {table.where(row_offset + i)}, t = "
+                            f"sample ({shown(col[i])}) at {table.where(row_offset + i)}, t = "
                             f"{t[i]:g} s; inputs cannot be missing (missing = 'drop' applies "
                             "to outputs).")
 

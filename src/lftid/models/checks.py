@@ -18,6 +18,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..names import shown
+
 __all__ = ["check_bounds"]
 
 
@@ -57,7 +59,7 @@ def _check_positive(value: object, what: str) -> float:
                         f"{value!r}.")
     v = float(value)
     if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"`{what}` must be finite and > 0, got {value!r}.")
+        raise ValueError(f"`{what}` must be finite and > 0, got {shown(value)}.")
     return v
 
 
@@ -97,7 +99,7 @@ def check_bounds(bounds: object, names: Sequence[str], what: str = "bounds"
     if not hasattr(bounds, "items"):
         if len(names) != 1:
             raise TypeError(f"`{what}` must map parameter names {list(names)} to "
-                            f"(low, high) pairs, got {bounds!r}.")
+                            f"(low, high) pairs, got {shown(bounds)}.")
         bounds = {names[0]: bounds}
     out = []
     for name, pair in bounds.items():
@@ -108,8 +110,8 @@ def check_bounds(bounds: object, names: Sequence[str], what: str = "bounds"
             lo, hi = (float(v) for v in pair)
         except (TypeError, ValueError):
             raise ValueError(f"`{what}[{name!r}]` must be a pair (low, high), got "
-                             f"{pair!r}.") from None
+                             f"{shown(pair)}.") from None
         if math.isnan(lo) or math.isnan(hi) or not lo < hi:
-            raise ValueError(f"`{what}[{name!r}]` = {pair!r}: low must be below high.")
+            raise ValueError(f"`{what}[{name!r}]` = {shown(pair)}: low must be below high.")
         out.append((str(name), lo, hi))
     return tuple(out)

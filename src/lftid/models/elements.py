@@ -393,7 +393,7 @@ class OddPower(ScalarElement):
             raise TypeError(f"`n` must be a real number, got {type(self.n).__name__} "
                             f"{self.n!r}.")
         if not (math.isfinite(float(self.n)) and self.n >= 1):
-            raise ValueError(f"`n` must be finite and >= 1, got {self.n!r}.")
+            raise ValueError(f"`n` must be finite and >= 1, got {float(self.n)!r}.")
         object.__setattr__(self, "n", float(self.n))
         _check_name(self.parameter, "parameter")
         object.__setattr__(self, "bounds", check_bounds(self.bounds, self.parameter_names) or None)
@@ -479,7 +479,7 @@ class SmoothSaturation(ScalarElement):
         L, g = be
         if L == 0.0:
             raise ValueError(f"SmoothSaturation: the limit `{self.parameters[0]}` must be "
-                             f"non-zero, got {L!r}.")
+                             f"non-zero, got {float(L)!r}.")
         s = g * p / L
         T = np.tanh(s)
         n = p.shape[0]

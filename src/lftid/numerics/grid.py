@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..names import shown
 from ..record import Record
 
 __all__ = ["EvaluationPoints", "Grid", "hermite_midpoints"]
@@ -84,7 +85,7 @@ class Grid:
             Longest step [s]; long intervals of irregular records get more.
         """
         if int(refine) != refine or refine < 1:
-            raise ValueError(f"`refine` must be a positive integer, got {refine!r}.")
+            raise ValueError(f"`refine` must be a positive integer, got {shown(refine)}.")
         if max_step is not None and not max_step > 0:
             raise ValueError(f"`max_step` must be positive, got {max_step!r}.")
         t = np.asarray(t, dtype=float)
