@@ -33,7 +33,7 @@ def estimate(config: str, out: Path | None, as_json: bool, quiet: bool,
     """
     io = Output(as_json, quiet, progress)
     cfg = load(config)
-    exp = build(cfg)
+    exp = build(cfg, config)
     folder = out_dir(out, cfg, "estimate")
     opts = exp.estimate_options
     with io.bar(total=opts["max_steps"], unit="step",

@@ -33,7 +33,7 @@ def identifiability(config: str, out: Path | None, as_json: bool, quiet: bool,
     """
     io = Output(as_json, quiet, progress)
     cfg = load(config)
-    exp = build(cfg)
+    exp = build(cfg, config)
     folder = out_dir(out, cfg, "identifiability")
     params, kwargs = exp.sensitivity_arguments(sensitivity)
     records = list(exp.records)

@@ -52,7 +52,9 @@ class InputError(click.ClickException):
     exit_code = EXIT_BAD_INPUT
 
     def show(self, file: Any = None) -> None:
-        click.echo(f"lftid: error: {self.message}", err=True)
+        # One line is the promise, whatever a library message holds.
+        text = "; ".join(line.strip() for line in self.message.splitlines() if line.strip())
+        click.echo(f"lftid: error: {text}", err=True)
 
 
 class Interrupted(click.ClickException):

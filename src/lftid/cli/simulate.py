@@ -32,7 +32,7 @@ def simulate(config: str, out: Path | None, as_json: bool, quiet: bool,
     """
     io = Output(as_json, quiet, progress)
     cfg = load(config)
-    exp = build(cfg, need_outputs=False)
+    exp = build(cfg, config, need_outputs=False)
     folder = out_dir(out, cfg, "simulate")
     sims = []
     with io.bar(total=len(exp.records), unit="record", desc="lftid simulate") as bar:

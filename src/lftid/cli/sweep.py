@@ -10,9 +10,8 @@ from typing import Any
 import click
 
 from ..analysis.sweep import sweep as run_sweep
-from ..analysis.sweep import tasks_from_config
 from ..status import Status
-from .inputs import load, out_dir, section
+from .inputs import load, out_dir, section, sweep_tasks
 from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard, resumable
 
 __all__ = ["sweep"]
@@ -49,7 +48,7 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
     io = Output(as_json, quiet, progress)
     cfg = load(config)
     sw = section(cfg, "sweep", config)
-    tasks = tasks_from_config(cfg)
+    tasks = sweep_tasks(cfg, config)
     folder = out_dir(out, cfg, "sweep")
     again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
     with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \

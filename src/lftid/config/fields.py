@@ -19,14 +19,15 @@ from typing import Annotated, Any
 from pydantic import AfterValidator, BeforeValidator, PlainValidator, ValidationInfo
 from pydantic_core import PydanticCustomError
 
+from ..models.symbolic import parse_problem
 from ..names import suggest
 from .errors import kind_of
 
 __all__ = [
     "Bool", "Channel", "ChannelMap", "Choice", "Expr", "ExprMap", "Float", "Int", "Names",
     "NonEmptyExprMap", "NonNegative", "Number", "NumberMap", "Positive", "Str", "StrMap",
-    "as_float", "as_int", "as_names", "as_number_map", "as_str", "fail", "path", "table",
-    "within",
+    "as_float", "as_int", "as_names", "as_number_map", "as_str", "check_expression", "fail",
+    "path", "table", "within",
 ]
 
 #: Integers beyond this are surely a mistake (and beyond what numpy indexes).
@@ -157,10 +158,18 @@ def table(v: Any) -> Any:
     return v
 
 
+def check_expression(v: str) -> str:
+    """``v`` when sympy can read it; else the problem, with the position, at its key."""
+    problem = parse_problem(v)
+    if problem is not None:
+        raise fail(f"cannot parse {v!r}: {problem}.")
+    return v
+
+
 def _expr(v: Any) -> str | int | float:
     if isinstance(v, bool) or not isinstance(v, str | int | float):
         raise fail(f"must be an expression (a string) or a number, got {kind_of(v)} {v!r}.")
-    return v
+    return check_expression(v) if isinstance(v, str) else v
 
 
 def _channel(v: Any) -> str | int:

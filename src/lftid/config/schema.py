@@ -44,6 +44,7 @@ from .fields import (
     as_int,
     as_names,
     as_str,
+    check_expression,
     fail,
     path,
     within,
@@ -289,7 +290,11 @@ class Nonlinearity(Table):
             ex = [self.exprs] if isinstance(self.exprs, str) else self.exprs
             if not isinstance(ex, list) or not ex or not all(isinstance(v, str) for v in ex):
                 raise fail("must be a list of expressions.", "exprs")
+            for i, v in enumerate(ex):
+                within(("exprs", i), check_expression, v)
             object.__setattr__(self, "exprs", ex)
+        if self.expr is not None:
+            within(("expr",), check_expression, self.expr)
         if self.p is not None:
             check = as_names if el == "sympy_map" else as_str
             object.__setattr__(self, "p", within(("p",), check, self.p))

@@ -23,7 +23,17 @@ from ..estimation.globalization import (
 from ..estimation.strategy import Auto
 from ..names import suggest
 from .errors import ConfigError, kind_of
-from .fields import as_float, as_int, as_names, as_number_map, as_str, fail, table, within
+from .fields import (
+    as_float,
+    as_int,
+    as_names,
+    as_number_map,
+    as_str,
+    check_expression,
+    fail,
+    table,
+    within,
+)
 
 __all__ = [
     "AID_TABLES",
@@ -68,6 +78,8 @@ def _matrix(v: Any, has_file: bool, symbolic: bool) -> Any:
                            f"got {e!r}.", i, j)
             if isinstance(e, float) and not math.isfinite(e):
                 raise fail(f"must be finite, got {e!r}.", i, j)
+            if isinstance(e, str):
+                within((i, j), check_expression, e)
     return [list(r) for r in v]
 
 
@@ -192,7 +204,7 @@ def _signals(v: Any) -> dict[str, Any]:
             raise fail(f"{nm!r} is not a valid name (letters, digits, _).", nm)
         if isinstance(ex, bool) or not isinstance(ex, str | int | float):
             raise fail(f"must be a formula in `t` or a number, got {ex!r}.", nm)
-        out[nm] = ex
+        out[nm] = within((nm,), check_expression, ex) if isinstance(ex, str) else ex
     return out
 
 

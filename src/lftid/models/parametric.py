@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import sympy
 
-from .symbolic import CompiledArray, as_expression, symbols_of
+from .symbolic import CompiledArray, _first_line, as_expression, parse_problem, symbols_of
 
 __all__ = [
     "AffineMatrix",
@@ -210,7 +210,8 @@ def _free_symbols(entry: object, what: str) -> set:
     try:
         expr = sympy.sympify(entry)
     except Exception as exc:  # sympify evaluates text: any failure means "cannot parse"
-        raise ValueError(f"{what}: cannot parse {entry!r}: {exc}") from None
+        raise ValueError(f"{what}: cannot parse {entry!r}: "
+                         f"{parse_problem(entry) or _first_line(exc)}.") from None
     if not isinstance(expr, sympy.Basic):
         raise ValueError(f"{what}: {entry!r} is not a mathematical expression.")
     return set(expr.free_symbols)

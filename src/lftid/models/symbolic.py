@@ -8,13 +8,45 @@ time points at once.
 
 from __future__ import annotations
 
+import ast
+import tokenize
 from collections.abc import Sequence
 
 import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
+from sympy.parsing.sympy_parser import convert_xor, standard_transformations, stringify_expr
 
-__all__ = ["CompiledArray", "as_expression", "symbols_of"]
+__all__ = ["CompiledArray", "as_expression", "parse_problem", "symbols_of"]
+
+#: What :func:`sympy.sympify` applies to a string (``^`` is a power, as in sympify).
+_TRANSFORMATIONS = (*standard_transformations, convert_xor)
+
+
+def parse_problem(text: str) -> str | None:
+    """Why sympy cannot read ``text`` as an expression, in one line; None when it can.
+
+    Only the syntax is checked (nothing is evaluated): an unknown name or a
+    wrong type is for the model to report. The position counts characters
+    from 1, as an editor's column does.
+    """
+    if not text.strip():
+        return "the expression is empty"
+    try:
+        # The Python code sympify would evaluate, compiled but not run.
+        compile(stringify_expr(text, {}, {}, _TRANSFORMATIONS), "<expression>", "eval")
+        return None
+    except (SyntaxError, tokenize.TokenError, ValueError):
+        pass
+    try:
+        ast.parse(text, mode="eval")
+    except SyntaxError as exc:
+        # Python's own message and column, on the text as written (sympy's
+        # transformed code has other columns).
+        if exc.offset and 1 <= exc.offset <= len(text):
+            return f"{exc.msg} at character {exc.offset}"
+        return f"it ends at character {len(text)} before the expression is complete"
+    return "invalid syntax"
 
 
 def as_expression(value: object, local: dict[str, sympy.Symbol], what: str) -> sympy.Expr:
@@ -31,7 +63,8 @@ def as_expression(value: object, local: dict[str, sympy.Symbol], what: str) -> s
         try:
             expr = sympy.sympify(value, locals=dict(local))
         except Exception as exc:  # sympify evaluates text: any failure is a parse error
-            raise ValueError(f"{what}: cannot parse {value!r}: {exc}") from None
+            raise ValueError(f"{what}: cannot parse {value!r}: "
+                             f"{parse_problem(value) or _first_line(exc)}.") from None
         if not isinstance(expr, sympy.Basic):
             # sympify evaluates Python names: "all" or "print" give a function
             raise ValueError(f"{what}: {value!r} is not an expression (it names the Python "
@@ -50,6 +83,12 @@ def as_expression(value: object, local: dict[str, sympy.Symbol], what: str) -> s
     # Re-bind to the given Symbol objects (sympify may create equal-named ones
     # with other assumptions).
     return expr.subs({s: local[str(s)] for s in expr.free_symbols})
+
+
+def _first_line(exc: Exception) -> str:
+    """What went wrong, without sympy's wrapping: the first line of the cause."""
+    cause = getattr(exc, "base_exc", None) or exc
+    return (str(cause).strip().splitlines() or [type(cause).__name__])[0]
 
 
 def symbols_of(names: Sequence[str]) -> list[sympy.Symbol]:
