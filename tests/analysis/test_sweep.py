@@ -321,3 +321,55 @@ def test_local_cluster_serial_threads_and_the_fallback_when_processes_cannot_sta
     assert "PYTHONWARNINGS" not in os.environ  # given back
     assert list(threads.values()) == [2]
     assert len(notes) == 1 and "threads" in notes[0]
+
+
+def _runs_of_grid(axes, status_of):
+    """Runs of a product grid, without estimating: each run's status from its label."""
+    import itertools
+
+    runs = []
+    for i, combo in enumerate(itertools.product(*axes.values())):
+        label = dict(zip(axes, combo, strict=True))
+        status = status_of(label)
+        runs.append({"index": i, "label": label, "status": status,
+                     "converged": status == "converged",
+                     "estimate": {"n_steps": 7, "cost": 1.0, "params": {"k": 1.0},
+                                  "free_parameters": ["k"]} if status == "converged" else None})
+    return runs
+
+
+def test_the_text_of_a_three_key_grid_fits_100_columns_and_counts_every_value():
+    from lftid.analysis.sweep import SweepResult
+
+    # 4 x 6 x 12 = 288 runs: as one row of the map, thousands of columns
+    axes = {"estimate.method": ["ql2", "kogan", "tangent-hyperbolas", "trapezoidal"],
+            "estimate.guess.be": [0.1, 0.8, 2.0, 4.0, 8.0, 16.0],
+            "record[0].seed": list(range(12))}
+    runs = _runs_of_grid(axes, lambda lb: "diverged" if lb["estimate.guess.be"] > 4.0
+                         else "converged")
+    text = SweepResult((), tuple(runs), (), ()).text()
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 100
+    for key, values in axes.items():
+        assert key in lines
+        assert sum(line.startswith("  ") for line in lines) >= len(values)
+    row = next(line for line in lines if line.split()[:1] == ["16"])
+    assert row.split() == ["16", "48", "0", "0", "D", "48"]
+    assert lines[lines.index("record[0].seed") + 1].split() == ["0", "24", "16", "0", "D", "8"]
+    total = next(line for line in lines if line.startswith("all runs"))
+    assert total.split() == ["all", "runs", "288", "192", "0", "D", "96"]
+
+
+def test_the_text_of_a_two_key_grid_is_its_map_unless_too_wide():
+    from lftid.analysis.sweep import SweepResult
+
+    small = _runs_of_grid({"estimate.method": ["ql2", "kogan"],
+                           "estimate.guess.be": [0.8, 3.0]}, lambda lb: "converged")
+    text = SweepResult((), tuple(small), (), ()).text()
+    assert text.splitlines()[0].endswith("(estimate.guess.be)")
+    assert max(len(line) for line in text.splitlines()) <= 100
+    wide = _runs_of_grid({"estimate.method": ["ql2", "kogan"],
+                          "record[0].seed": list(range(40))}, lambda lb: "converged")
+    text = SweepResult((), tuple(wide), (), ()).text()
+    assert max(len(line) for line in text.splitlines()) <= 100
+    assert "all runs" in text

@@ -32,7 +32,8 @@ Examples:
 @click.option("--cubic", is_flag=True,
               help="Identify the small cubic-damping oscillator instead of the UAV study.")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
-              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: no Dask.")
+              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: run in "
+                   "this process, no Dask.")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted study in OUT: finished estimations are read back.")
 @common_options("out/demo")

@@ -28,8 +28,9 @@ Examples:
 @click.option("--scheduler", metavar="ADDRESS", default=None,
               help="Dask scheduler address (tcp://host:port), 'local' (an in-process "
                    "cluster, the default) or 'serial' (no Dask).")
-@click.option("--workers", type=click.IntRange(min=1), default=None,
-              help="Workers of the local cluster [default: [sweep] workers, else 2].")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Workers of the local cluster [default: [sweep] workers, else 2]; 0: run "
+                   "in this process, no Dask (as --scheduler serial).")
 @click.option("--processes", is_flag=True, default=None,
               help="Local cluster of worker processes instead of threads.")
 @common_options("out/<config>/sweep")
@@ -58,14 +59,14 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
             bar.set_postfix_str(f"run {i}: {run['status']}")
         result = run_sweep(
             tasks, scheduler=scheduler or sw.get("scheduler"),
-            workers=workers or sw.get("workers"),
+            workers=workers if workers is not None else sw.get("workers"),
             processes=processes if processes is not None else sw.get("processes", False),
             out=folder, resume=resume, on_result=done, meta={"config": cfg.data})
     cmap = result.convergence_map()
     errors = [r for r in result.runs if r["status"] == Status.ERROR]
     io.say(f"{len(result.runs)} runs ({len(result.ran)} run now, {len(result.reused)} "
            f"resumed), {result.n_converged} converged")
-    io.say(cmap.text())
+    io.say(result.text())
     for r in errors[:5]:
         io.say(f"run {r['index']} raised: {r['error']}")
     io.say(f"result: {folder}")

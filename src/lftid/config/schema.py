@@ -467,7 +467,7 @@ class Sweep(Table):
 
     grid: dict[str, GridValues]
     mode: Choice(("product", "zip")) = "product"
-    workers: Int(1) | None = None
+    workers: Int(0) | None = None  # 0: in this process, no Dask
     scheduler: Str | None = None
     processes: Bool | None = None
 

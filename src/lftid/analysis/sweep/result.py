@@ -8,6 +8,7 @@ from typing import Any
 
 from ...estimation.result import Estimate
 from .maps import ConvergenceMap, convergence_map, label_axes
+from .tally import tally_text, wrapped
 from .tasks import SweepTask
 
 __all__ = ["SweepResult"]
@@ -73,6 +74,19 @@ class SweepResult:
         axes, every run is one column of a single row.
         """
         return convergence_map(self.runs, rows, cols, rtol)
+
+    def text(self, width: int = 100) -> str:
+        """The outcome as plain text of at most ``width`` columns, for a terminal.
+
+        The convergence map where it is a grid of one or two keys that fits;
+        otherwise (three keys or more, a grid too wide) the runs counted by
+        grid value (:func:`~lftid.analysis.sweep.tally.tally_text`).
+        """
+        cmap = self.convergence_map()
+        *table, _legend = cmap.text().splitlines()
+        if cmap.col_key != "run" and max(len(line) for line in table) <= width:
+            return "\n".join([*table, *wrapped(_legend, width)])
+        return tally_text(self.runs, width)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: counts, axes, the table and the convergence map."""

@@ -35,6 +35,8 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
     workers : int, optional
         Threads (or processes) of the local cluster; default
         ``min(2, cpu_count)``, which keeps it light on a small machine.
+        0: no Dask, the runs in a plain loop in this process (as
+        ``scheduler="serial"``, and as :func:`local_cluster` takes it).
     processes : bool
         Local cluster of worker processes instead of threads.
     out : path-like, optional
@@ -60,7 +62,8 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
     ------
     SweepError
         When ``out`` holds another sweep, or finished runs and not
-        ``resume``; when the scheduler cannot be reached.
+        ``resume``; when the scheduler cannot be reached; for ``workers=0``
+        with a cluster's address or client.
     """
     tasks = tuple(tasks)
     for i, t in enumerate(tasks):
@@ -68,6 +71,7 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
             raise TypeError(f"`tasks[{i}]` must be a SweepTask, got {type(t).__name__}.")
     if resume and out is None:
         raise ValueError("`resume` needs the sweep folder `out`.")
+    scheduler = _scheduler(scheduler, workers)
     fps = [t.fingerprint() for t in tasks]
     runs: list[dict[str, Any] | None] = [None] * len(tasks)
     folder = Path(out) if out is not None else None
@@ -104,6 +108,17 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
     if folder is not None:
         write_summary(folder, result, meta)
     return result
+
+
+def _scheduler(scheduler: Any, workers: int | None) -> Any:
+    """The scheduler to use: ``"serial"`` for ``workers=0``, else the one given."""
+    if workers != 0:
+        return scheduler
+    if scheduler is None or (isinstance(scheduler, str) and scheduler in ("local", "serial")):
+        return "serial"
+    where = scheduler if isinstance(scheduler, str) else type(scheduler).__name__
+    raise SweepError(f"workers = 0 runs the sweep in this process, without Dask; it cannot "
+                     f"go with the scheduler {where} (leave workers out, or the scheduler).")
 
 
 def _on_dask(client: Any, tasks: Sequence[SweepTask], pending: Sequence[int],
