@@ -129,7 +129,8 @@ def test_estimate_the_example(tmp_path):
     assert doc["params"]["k"] == pytest.approx(4.0, rel=1e-3)
     assert doc["params"]["be"] == pytest.approx(0.5, rel=1e-3)
     assert doc["out"] == str(out)
-    assert sorted(p.name for p in out.iterdir()) == ["arrays.npz", "config.toml", "result.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".lftid.json", "arrays.npz", "config.toml",
+                                                     "result.json"]
     text = run("estimate", EXAMPLES / "cubic_damper.toml", "--out", out).stdout
     assert "converged" in text and "result:" in text
     # the saved configuration repeats the run exactly

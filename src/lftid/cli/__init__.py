@@ -14,12 +14,14 @@ Every command takes ``--out DIR`` (where results go), ``--json`` (one JSON
 document on stdout and nothing else there), ``--quiet`` (nothing on stdout)
 and shows a progress bar on stderr for long work (``--progress`` /
 ``--no-progress`` force it on or off; by default it shows on a terminal).
+A folder holds one kind of result (:mod:`lftid.io.folders`): the commands
+that write one refuse a folder of another kind unless ``--force``.
 
 Exit codes: 0 success; 1 it ran but did not converge (an estimation that
 diverged or hit the step limit, a sweep with no converged run or with runs
 that raised, a failed simulation); 2 bad input (configuration, data or
-result files, options), reported as one line ``lftid: error: ...`` on
-stderr; 3 an internal error (a bug in lftid: a short message; ``lftid
+result files, options, an output folder of another kind), reported as one
+line ``lftid: error: ...`` on stderr; 3 an internal error (a bug in lftid: a short message; ``lftid
 --traceback COMMAND ...`` prints the traceback); 130 interrupted (Ctrl-C:
 one line saying how to continue, e.g. ``--resume``).
 

@@ -7,13 +7,16 @@ from pathlib import Path
 import click
 
 from ..demo import run_cubic_demo, run_demo
+from ..io.folders import claim
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
     Output,
     common_options,
     estimate_brief,
+    force_option,
     guard,
+    no_force_with_resume,
     resumable,
 )
 
@@ -36,10 +39,11 @@ Examples:
                    "this process, no Dask.")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted study in OUT: finished estimations are read back.")
+@force_option
 @common_options("out/demo")
 @guard
-def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
-         as_json: bool, quiet: bool, progress: bool | None) -> int:
+def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, force: bool,
+         out: Path | None, as_json: bool, quiet: bool, progress: bool | None) -> int:
     """Reproduce the paper's numerical study (section VI) on the generic UAV.
 
     Responses, data, Tables 2-4, convergence maps with and without the
@@ -49,7 +53,11 @@ def demo(quick: bool, cubic: bool, workers: int | None, resume: bool, out: Path 
     the true parameters fails to reach them (the study's sanity check).
     """
     io = Output(as_json, quiet, progress)
+    no_force_with_resume(force, resume)
     folder = out or Path("out") / "demo"
+    # The study writes its files itself (lftid.studies.uav); the folder is claimed here.
+    kind = "demo-cubic" if cubic else "demo-quick" if quick else "demo"
+    io.cleared(folder, claim(folder, kind, force=force))
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:
         with resumable("run it again (it takes seconds)"):

@@ -7,9 +7,18 @@ from typing import Any
 
 import click
 
+from ..io.folders import claim
 from ..io.results import save_estimate
 from .inputs import build, load, out_dir
-from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, estimate_brief, guard
+from .output import (
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    Output,
+    common_options,
+    estimate_brief,
+    force_option,
+    guard,
+)
 
 __all__ = ["estimate"]
 
@@ -20,9 +29,10 @@ Examples:
   lftid estimate examples/hfb320.toml --out out/hfb320 --json
   lftid estimate out/cubic/config.toml     # repeat a run exactly""")
 @click.argument("config")
+@force_option
 @common_options("out/<config>/estimate")
 @guard
-def estimate(config: str, out: Path | None, as_json: bool, quiet: bool,
+def estimate(config: str, force: bool, out: Path | None, as_json: bool, quiet: bool,
              progress: bool | None) -> int:
     """Estimate the parameters (and initial states) configured in CONFIG.
 
@@ -35,6 +45,7 @@ def estimate(config: str, out: Path | None, as_json: bool, quiet: bool,
     cfg = load(config)
     exp = build(cfg, config)
     folder = out_dir(out, cfg, "estimate")
+    io.cleared(folder, claim(folder, "estimate", force=force))
     opts = exp.estimate_options
     with io.bar(total=opts["max_steps"], unit="step",
                 desc=f"lftid estimate ({opts['method']})") as bar:

@@ -8,9 +8,10 @@ import click
 import numpy as np
 
 from ..analysis.flutter import flutter_of_section
+from ..io.folders import claim
 from ..io.results import save_result
 from .inputs import load, out_dir, section
-from .output import EXIT_OK, Output, common_options, guard
+from .output import EXIT_OK, Output, common_options, force_option, guard
 
 __all__ = ["flutter"]
 
@@ -19,9 +20,10 @@ __all__ = ["flutter"]
 Example:
   lftid flutter section.toml --out out/flutter    # docs/cli.md has such a file""")
 @click.argument("config")
+@force_option
 @common_options("out/<config>/flutter")
 @guard
-def flutter(config: str, out: Path | None, as_json: bool, quiet: bool,
+def flutter(config: str, force: bool, out: Path | None, as_json: bool, quiet: bool,
             progress: bool | None) -> int:
     """Flutter speed and frequency of the [flutter] section of CONFIG.
 
@@ -34,6 +36,7 @@ def flutter(config: str, out: Path | None, as_json: bool, quiet: bool,
     cfg = load(config)
     sec = section(cfg, "flutter", config)
     folder = out_dir(out, cfg, "flutter")
+    io.cleared(folder, claim(folder, "flutter", force=force))
     with io.bar(total=1, unit="analysis", desc="lftid flutter") as bar:
         res = flutter_of_section(sec)
         bar.update(1)

@@ -8,10 +8,11 @@ import click
 
 from ..analysis.identifiability import SimulationFailedError, sensitivity
 from ..analysis.sections import check_call
+from ..io.folders import claim
 from ..io.jsonable import to_jsonable
 from ..io.results import describe_record, save_result
 from .inputs import build, load, out_dir
-from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard
+from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, force_option, guard
 
 __all__ = ["identifiability"]
 
@@ -20,9 +21,10 @@ __all__ = ["identifiability"]
 Example:
   lftid identifiability examples/hfb320.toml --out out/hfb320-ident""")
 @click.argument("config")
+@force_option
 @common_options("out/<config>/identifiability")
 @guard
-def identifiability(config: str, out: Path | None, as_json: bool, quiet: bool,
+def identifiability(config: str, force: bool, out: Path | None, as_json: bool, quiet: bool,
                     progress: bool | None) -> int:
     """Sensitivity and identifiability of the parameters of CONFIG.
 
@@ -38,6 +40,7 @@ def identifiability(config: str, out: Path | None, as_json: bool, quiet: bool,
     params, kwargs = exp.sensitivity_arguments(sensitivity)
     records = list(exp.records)
     check_call(sensitivity, "identifiability.options", exp.model, records, params, **kwargs)
+    io.cleared(folder, claim(folder, "identifiability", force=force))
     with io.bar(total=1, unit="analysis", desc="lftid identifiability") as bar:
         try:
             res = sensitivity(exp.model, records, params, **kwargs)

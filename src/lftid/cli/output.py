@@ -5,7 +5,8 @@ print side and the exit codes:
 
 * 0 success; 1 it ran but did not converge; 2 bad input (the configuration,
   data or result files, the options, an output folder that cannot be
-  written), one line ``lftid: error: ...`` on stderr; 3 an internal error
+  written or holds another kind of result), one line ``lftid: error: ...``
+  on stderr; 3 an internal error
   (a bug in lftid), a short message (``lftid --traceback ...`` prints the
   traceback); 130 interrupted (Ctrl-C), one line saying how to continue.
 """
@@ -28,12 +29,13 @@ from ..analysis.sections import SectionError
 from ..analysis.sweep import SweepError
 from ..config import ConfigError
 from ..io.data import DataError
+from ..io.folders import FolderError
 from ..io.jsonable import to_jsonable
 from ..io.results import ResultError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_NOT_CONVERGED",
            "EXIT_OK", "INPUT_ERRORS", "InputError", "Interrupted", "Output", "common_options",
-           "estimate_brief", "guard", "resumable"]
+           "estimate_brief", "force_option", "guard", "no_force_with_resume", "resumable"]
 
 EXIT_OK = 0
 EXIT_NOT_CONVERGED = 1
@@ -43,7 +45,7 @@ EXIT_INTERRUPTED = 130
 
 #: The errors of bad input: exit code 2. Anything else a command raises is a bug.
 INPUT_ERRORS: tuple[type[Exception], ...] = (ConfigError, DataError, ResultError, SweepError,
-                                             SectionError)
+                                             SectionError, FolderError)
 
 
 class InputError(click.ClickException):
@@ -87,6 +89,14 @@ class Output:
             click.echo(json.dumps(to_jsonable(payload, strict=True), indent=1,
                                   allow_nan=False))
 
+    def cleared(self, folder: Path, removed: list[str]) -> None:
+        """Say on stderr what ``--force`` removed from ``folder`` (stdout stays the result's)."""
+        if removed:
+            names = ", ".join(removed[:4]) + (f" and {len(removed) - 4} more"
+                                              if len(removed) > 4 else "")
+            click.echo(f"lftid: --force: cleared the earlier result from {folder} ({names})",
+                       err=True)
+
     def bar(self, **kw: Any) -> tqdm:
         return tqdm(disable=None if self.progress is None else not self.progress,
                     file=sys.stderr, leave=False, dynamic_ncols=True, **kw)
@@ -108,6 +118,22 @@ def common_options(default_out: str) -> Callable[[Callable], Callable]:
                           )(fn)
         return fn
     return deco
+
+
+def force_option(fn: Callable) -> Callable:
+    """``--force``: write into OUT whatever it holds, lftid's files there cleared first."""
+    return click.option(
+        "--force", is_flag=True,
+        help="Write into OUT even if it holds another kind of result or other files: "
+             "lftid's own files there are cleared first (nothing else). Without it such a "
+             "folder is refused (exit code 2).")(fn)
+
+
+def no_force_with_resume(force: bool, resume: bool) -> None:
+    """``--force`` clears what ``--resume`` continues from: refuse the pair."""
+    if force and resume:
+        raise InputError("--force clears the folder that --resume continues from; give one "
+                         "of them.")
 
 
 @contextlib.contextmanager

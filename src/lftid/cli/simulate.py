@@ -7,9 +7,10 @@ from pathlib import Path
 import click
 
 from ..io.data import save_csv
+from ..io.folders import claim
 from ..io.results import save_simulation
 from .inputs import build, load, out_dir
-from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard
+from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, force_option, guard
 
 __all__ = ["simulate"]
 
@@ -19,9 +20,10 @@ Example:
   lftid simulate examples/cubic_damper.toml --out out/cubic-sim
   lftid estimate my_data.toml     # whose [[record]] reads out/cubic-sim/record0.csv""")
 @click.argument("config")
+@force_option
 @common_options("out/<config>/simulate")
 @guard
-def simulate(config: str, out: Path | None, as_json: bool, quiet: bool,
+def simulate(config: str, force: bool, out: Path | None, as_json: bool, quiet: bool,
              progress: bool | None) -> int:
     """Simulate the model of CONFIG on the inputs of its records.
 
@@ -34,6 +36,7 @@ def simulate(config: str, out: Path | None, as_json: bool, quiet: bool,
     cfg = load(config)
     exp = build(cfg, config, need_outputs=False)
     folder = out_dir(out, cfg, "simulate")
+    io.cleared(folder, claim(folder, "simulate", force=force))
     sims = []
     with io.bar(total=len(exp.records), unit="record", desc="lftid simulate") as bar:
         for sim in exp.simulate():

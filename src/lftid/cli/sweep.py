@@ -10,9 +10,19 @@ from typing import Any
 import click
 
 from ..analysis.sweep import sweep as run_sweep
+from ..io.folders import claim
 from ..status import Status
 from .inputs import load, out_dir, section, sweep_tasks
-from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard, resumable
+from .output import (
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    Output,
+    common_options,
+    force_option,
+    guard,
+    no_force_with_resume,
+    resumable,
+)
 
 __all__ = ["sweep"]
 
@@ -33,10 +43,11 @@ Examples:
                    "in this process, no Dask (as --scheduler serial).")
 @click.option("--processes", is_flag=True, default=None,
               help="Local cluster of worker processes instead of threads.")
+@force_option
 @common_options("out/<config>/sweep")
 @guard
 def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
-          processes: bool | None, out: Path | None, as_json: bool, quiet: bool,
+          processes: bool | None, force: bool, out: Path | None, as_json: bool, quiet: bool,
           progress: bool | None) -> int:
     """Run one estimation per point of the [sweep] grid of CONFIG.
 
@@ -47,10 +58,12 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
     (`lftid report OUT`). Exit code 1 when no run converged or a run raised.
     """
     io = Output(as_json, quiet, progress)
+    no_force_with_resume(force, resume)
     cfg = load(config)
     sw = section(cfg, "sweep", config)
     tasks = sweep_tasks(cfg, config)
     folder = out_dir(out, cfg, "sweep")
+    io.cleared(folder, claim(folder, "sweep", force=force))
     again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
     with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \
             resumable(f"the finished runs are kept in {folder}; continue with `{again}`"):

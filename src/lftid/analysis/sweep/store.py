@@ -68,7 +68,7 @@ def prepare_folder(folder: Path, tasks: Sequence[SweepTask], fps: Sequence[str],
     if finished and not resume:
         raise SweepError(f"{folder} already holds {len(finished)} finished run(s) of this "
                          f"sweep ({len(fps)} in all); resume it (--resume, or resume=True), "
-                         "or choose another folder.")
+                         "start it afresh (--force), or choose another folder.")
     if not manifest.is_file():
         doc = {"schema": SWEEP_SCHEMA, "schema_version": SWEEP_SCHEMA_VERSION,
                "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -88,8 +88,8 @@ def _check_manifest(folder: Path, manifest: Path, fps: Sequence[str]) -> None:
         raise SweepError(f"{manifest} is unreadable ({exc}); choose another folder.") from None
     if old != list(fps):
         raise SweepError(f"{folder} holds another sweep ({len(old)} runs, made from "
-                         f"different tasks or settings); choose another folder or delete "
-                         "this one.")
+                         f"different tasks or settings); choose another folder, or clear "
+                         "this one (--force).")
 
 
 def _finished_runs(folder: Path, fps: Sequence[str]) -> dict[int, dict[str, Any]]:
