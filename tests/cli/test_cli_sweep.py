@@ -78,3 +78,29 @@ def test_a_three_key_grid_prints_lines_of_at_most_100_columns(tmp_path, cubic_to
     for word in ("estimate.method", "tangent-hyperbolas", "estimate.guess.be", "1.5",
                  "record[0].seed", "24 runs"):
         assert word in res.stdout
+
+
+#: A key of each kind of model to vary, beside the guess of be.
+MODEL_KEYS = {"case": '"model.options.c" = [0.2, 0.25]',
+              "lft": '"model.parameters.k[0].scale" = [-1.0, -1.1]',
+              "statespace": '"model.statespace.constants.c" = [0.2, 0.25]'}
+
+
+@pytest.mark.parametrize("kind", sorted(MODEL_KEYS))
+def test_a_small_sweep_runs_on_every_model_kind(tmp_path, kind, no_dask):
+    from test_cli_estimate import ESTIMATE, MODELS
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(MODELS[kind] + ESTIMATE + '[sweep.grid]\n"estimate.guess.be" = [0.8, 2.0]\n'
+                   + MODEL_KEYS[kind] + "\n")
+    res = run("sweep", cfg, "--out", tmp_path / "s", "--scheduler", "serial", "--json")
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["n_runs"] == 4 and doc["n_converged"] == 4
+    assert [r["label"]["estimate.guess.be"] for r in doc["runs"]] == [0.8, 0.8, 2.0, 2.0]
+    # the sweep folder's saved configuration reads back, and runs again the same
+    again = run("sweep", tmp_path / "s" / "config.toml", "--out", tmp_path / "t",
+                "--scheduler", "serial", "--json")
+    assert again.exit_code == 0, again.stderr
+    assert [r["params"] for r in json.loads(again.stdout)["runs"]] == \
+        [r["params"] for r in doc["runs"]]
