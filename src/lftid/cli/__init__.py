@@ -21,9 +21,10 @@ Exit codes: 0 success; 1 it ran but did not converge (an estimation that
 diverged or hit the step limit, a sweep with no converged run or with runs
 that raised, a failed simulation); 2 bad input (configuration, data or
 result files, options, an output folder of another kind), reported as one
-line ``lftid: error: ...`` on stderr; 3 an internal error (a bug in lftid: a short message; ``lftid
---traceback COMMAND ...`` prints the traceback); 130 interrupted (Ctrl-C:
-one line saying how to continue, e.g. ``--resume``).
+line ``lftid: error: ...`` on stderr; 3 an internal error (a bug in lftid:
+a short message; ``lftid --traceback COMMAND ...`` prints the traceback);
+130 interrupted (Ctrl-C: one line saying how to continue, e.g.
+``--resume``).
 
 One module per command (:mod:`.demo`, :mod:`.simulate`, :mod:`.estimate`,
 :mod:`.sweep`, :mod:`.identifiability`, :mod:`.flutter`, :mod:`.report`):

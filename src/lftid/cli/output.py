@@ -6,9 +6,9 @@ print side and the exit codes:
 * 0 success; 1 it ran but did not converge; 2 bad input (the configuration,
   data or result files, the options, an output folder that cannot be
   written or holds another kind of result), one line ``lftid: error: ...``
-  on stderr; 3 an internal error
-  (a bug in lftid), a short message (``lftid --traceback ...`` prints the
-  traceback); 130 interrupted (Ctrl-C), one line saying how to continue.
+  on stderr; 3 an internal error (a bug in lftid), a short message
+  (``lftid --traceback ...`` prints the traceback); 130 interrupted
+  (Ctrl-C), one line saying how to continue.
 """
 
 from __future__ import annotations
