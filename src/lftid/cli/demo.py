@@ -7,13 +7,16 @@ from pathlib import Path
 import click
 
 from ..demo import run_cubic_demo, run_demo
+from ..io.folders import claim
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
     Output,
     common_options,
     estimate_brief,
+    force_option,
     guard,
+    no_force_with_resume,
     resumable,
 )
 
@@ -35,13 +38,16 @@ Examples:
 @click.option("--cubic", is_flag=True,
               help="Identify the small cubic-damping oscillator instead of the UAV study.")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
-              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: no Dask.")
+              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: run in "
+                   "this process, no Dask.")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted study in OUT: finished estimations are read back.")
+@force_option
 @common_options("out/demo")
 @guard
-def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
-         as_json: bool, quiet: bool, progress: bool | None) -> int:
+def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool,
+         force: bool, out: Path | None, as_json: bool, quiet: bool,
+         progress: bool | None) -> int:
     """Reproduce the paper's numerical study (section VI) on the generic UAV.
 
     Responses, data, Tables 2-4, convergence maps with and without the
@@ -52,9 +58,14 @@ def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: 
     reach them (the study's sanity check).
     """
     io = Output(as_json, quiet, progress)
+    no_force_with_resume(force, resume)
     folder = out or Path("out") / "demo"
     if sum((quick, complete, cubic)) > 1:
         raise click.UsageError("choose one of --quick, --complete and --cubic.")
+    # The study writes its files itself (lftid.studies.uav); the folder is claimed here.
+    kind = ("demo-cubic" if cubic else "demo-quick" if quick else
+            "demo-complete" if complete else "demo")
+    io.cleared(folder, claim(folder, kind, force=force))
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:
         with resumable("run it again (it takes seconds)"):
