@@ -69,7 +69,7 @@ def test_the_cubic_demo_into_the_folder_of_the_study_is_refused_and_force_clears
     assert res.exit_code == 0, res.stderr
     assert json.loads(res.stdout)["study"] == "cubic"  # stdout is still one JSON document
     assert "--force: cleared the earlier result from" in res.stderr
-    assert sorted(p.name for p in out.iterdir()) == [".lftid.json", "results.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".lftid.json", "report.html", "results.json"]
     assert kind_of(out) == "demo-cubic"
 
 

@@ -43,7 +43,7 @@ Examples:
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted study in OUT: finished estimations are read back.")
 @force_option
-@common_options("out/demo")
+@common_options("out/demo (out/demo-quick, out/demo-complete, out/demo-cubic)")
 @guard
 def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool,
          force: bool, out: Path | None, as_json: bool, quiet: bool,
@@ -59,12 +59,13 @@ def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: 
     """
     io = Output(as_json, quiet, progress)
     no_force_with_resume(force, resume)
-    folder = out or Path("out") / "demo"
     if sum((quick, complete, cubic)) > 1:
         raise click.UsageError("choose one of --quick, --complete and --cubic.")
     # The study writes its files itself (lftid.studies.uav); the folder is claimed here.
     kind = ("demo-cubic" if cubic else "demo-quick" if quick else
             "demo-complete" if complete else "demo")
+    # each variant its own default folder: one never refuses to follow another
+    folder = out or Path("out") / kind
     io.cleared(folder, claim(folder, kind, force=force))
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:

@@ -58,7 +58,7 @@ FOLDER_KINDS: dict[str, tuple[str, str]] = {
 # removes. result.json and the others as in lftid.io.results (not imported:
 # that module sits in a higher layer).
 _RESULT = ("result.json", "arrays.npz", "config.toml", "report.html")
-_STUDY = ("results.json", "report.md", "*.png", "sweeps/")
+_STUDY = ("results.json", "report.md", "report.html", "*.png", "sweeps/")
 _FILES: dict[str, tuple[str, ...]] = {
     "estimate": _RESULT,
     "simulate": (*_RESULT, "record*.csv"),
@@ -68,7 +68,7 @@ _FILES: dict[str, tuple[str, ...]] = {
     "demo": _STUDY,
     "demo-complete": _STUDY,
     "demo-quick": _STUDY,
-    "demo-cubic": ("results.json",),
+    "demo-cubic": ("results.json", "report.html"),
 }
 
 
