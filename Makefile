@@ -4,12 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test docs lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -17,13 +17,18 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mkdocs build --strict --site-dir site
 	$(BIN)/python -m pytest -q
+
+# the documentation site (docs/, mkdocs.yml) into site/, warnings as errors
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
-	# the UAV basin maps and the aid comparison of issue 9 (the demo's study)
+	# the paper's study on the generic UAV: its basin maps and aid comparison
 	$(BIN)/lftid demo --out benchmarks/out/uav_study
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info
+	rm -rf $(VENV) build site *.egg-info src/*.egg-info

@@ -15,6 +15,8 @@ It takes about half a minute.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import time
 from dataclasses import fields, replace
 from pathlib import Path
@@ -347,6 +349,24 @@ def _step_responses(uav, lin, bes) -> list[tuple[float | None, float, float]]:
     return out
 
 
+#: The page's code example; its output is what it prints (and tests/test_docs.py runs it).
+EXAMPLE = """\
+from lftid.cases.generic_uav import generic_uav
+
+uav = generic_uav()              # 45 m/s, rho = 1.225, the cubic hinge damper
+print(uav.lft)
+print({k: float(f"{v:.5g}") for k, v in uav.true_parameters.items()})  # A(22,8), A(23,9), be
+print(f"lock number {uav.lock_number():.2f}")
+"""
+
+
+def _example_output() -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(EXAMPLE, {"__name__": "__main__"})
+    return out.getvalue()
+
+
 def main(out_dir: Path) -> None:
     t_start = time.perf_counter()
     fig_dir = out_dir / "generic_uav"
@@ -354,6 +374,7 @@ def main(out_dir: Path) -> None:
     t0 = time.perf_counter()
     uav = generic_uav()
     t_build = time.perf_counter() - t0
+    example_output = _example_output()
     s = uav_structure()
     d = s.design
     modal = uav.modal
@@ -517,17 +538,17 @@ plant is unstable, and a cubic hinge damper that turns the instability into
 a limit cycle.
 
 ```python
-from lftid import simulate
-from lftid.cases.generic_uav import generic_uav, uav_lock_number
+{EXAMPLE}```
 
-uav = generic_uav()                  # 45 m/s, rho = 1.225, cubic damper, be = {UAV_BE_TRUE:g}
-uav.lft                              # LFTModel: 38 states, input uac, output q
-uav.true_parameters                  # th1, th2 (A(22,8), A(23,9)), be
-uav.flutter()                        # p-k flutter analysis (FlutterResult)
-uav.lock_number()                    # the damper's lock number, {uav.lock_number():.2f}
-generic_uav(damping="linear")        # q = be p instead of be p^3
-generic_uav(nonlinear=False)         # the linear plant, no damper
-```
+```text
+{example_output}```
+
+`uav.flutter()` is the p-k flutter analysis of the table below (a
+`FlutterResult`; some seconds), `uav.lock_number()` the damper's lock
+number, `uav.hinge_rotation(x)` the aileron's rotation in a simulation;
+`generic_uav(damping="linear")` has `q = be p` instead of `be p^3`,
+`generic_uav(nonlinear=False)` is the linear plant without the damper, and
+`generic_uav(V=..., design=...)` another airspeed or design.
 
 Building it takes {t_build:.1f} s here (modes, strip theory, rational
 approximation with stored lag roots; cached after the first call).

@@ -15,6 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from lftid.cli import cli, main
+from tests.docblocks import blocks, commands, output_mismatch
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -297,8 +298,10 @@ def doc_session(name="docs/cli.md"):
     """Files and commands of a document (docs/cli.md, README.md), in order.
 
     A ```toml block after ``<!-- file: NAME -->`` is a file the session uses;
-    a line ``$ lftid ...`` is a command, expected to exit 0 unless it ends in
-    ``# exit N``.
+    a line ``$ lftid ...`` of a ```console block is a command, expected to
+    exit 0 unless it ends in ``# exit N``, and to print the lines below it
+    (compared by :func:`docblocks.output_mismatch`; ``...`` stands for any
+    lines). Each step is ``(kind, what, extra, shown)``.
     """
     path = ROOT / name
     if not path.is_file():
@@ -308,10 +311,12 @@ def doc_session(name="docs/cli.md"):
         m = re.fullmatch(r"<!-- file: (\S+) -->", line.strip())
         if m:
             end = lines.index("```", i + 2)
-            steps.append(("file", m[1], "\n".join(lines[i + 2:end]) + "\n"))
-        elif line.startswith("$ lftid "):
-            code = re.search(r"#\s*exit (\d)\s*$", line)
-            steps.append(("run", line[2:].split("#")[0].strip(), int(code[1]) if code else 0))
+            steps.append(("file", m[1], "\n".join(lines[i + 2:end]) + "\n", None))
+    for block in blocks(name):
+        for cmd in commands(block) if block.kind == "console" else []:
+            if cmd.command.startswith("lftid "):
+                code = re.fullmatch(r"exit (\d)", cmd.comment)
+                steps.append(("run", cmd.command, int(code[1]) if code else 0, cmd.shown))
     return steps
 
 
@@ -321,7 +326,7 @@ def test_documented_session(tmp_path, monkeypatch, document):
     if not steps:
         pytest.skip(f"{document} has no lftid session")
     monkeypatch.chdir(tmp_path)
-    for kind, what, extra in steps:
+    for kind, what, extra, shown in steps:
         if kind == "file":
             (tmp_path / what).write_text(extra)
             continue
@@ -335,6 +340,9 @@ def test_documented_session(tmp_path, monkeypatch, document):
         assert res.exit_code == extra, f"{what}: {res.stderr}"
         if "--json" in args:
             json.loads(res.stdout, parse_constant=lambda c: pytest.fail(f"{c} in --json"))
+        printed = res.output.replace(f"{EXAMPLES}{os.sep}", "examples/")
+        problem = output_mismatch(shown, printed)
+        assert problem is None, f"{document}: `{what}`: {problem}"
 
 
 # -- internal errors: exit 3, a short message; Ctrl-C: exit 130 and how to resume ----------------

@@ -395,9 +395,6 @@ class SympyNonlinearity(Nonlinearity):
         string is one input.
     parameters : sequence of str
         Names of the parameters `be`, in order.
-    bounds : (float, float) or mapping of str to (float, float), optional
-        Physical bounds on the parameters (see
-        :meth:`~lftid.models.elements.ScalarElement.parameter_bounds`).
 
     Examples
     --------

@@ -228,13 +228,13 @@ class StateSpaceModel(Model):
         automatic strategy of :func:`lftid.estimate` keeps its aided steps
         within them.
 
+    Notes
+    -----
     Expressions are strings parsed by sympy (``"-g/l*sin(theta)"``), numbers
     or sympy expressions; sympy symbols are matched to the model's by name.
     A name that is none of the above is a ``ValueError`` naming the
     expression and the unknown name.
 
-    Notes
-    -----
     The model is immutable. Jacobians ``fx, fw, hx, hw`` are compiled in the
     constructor together with ``phi`` and ``h`` into one function, so that
     common subexpressions are evaluated once. The directional derivatives of
