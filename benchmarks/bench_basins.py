@@ -127,7 +127,7 @@ def table(results: dict) -> str:
 
 
 def markdown(results: dict) -> str:
-    """The README's table: per family and method, plain and default, x0 from zero."""
+    """The table of docs/convergence.md: per family and method, plain and default, x0 from zero."""
     lines = ["| family | method | plain: to truth | default: to truth | default: median "
              "steps / sims / CPU [s] | restarts | invariant |", "|---|---|---|---|---|---|---|"]
     seen = []

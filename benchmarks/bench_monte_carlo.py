@@ -1,4 +1,4 @@
-"""Monte Carlo check of the Cramer-Rao bounds (issue: identifiability and uncertainty).
+"""Monte Carlo check of the Cramer-Rao bounds (identifiability and uncertainty).
 
 The cubic-damping LFT with known parameters, white measurement noise, many
 noise realizations: the sample standard deviation of each estimate must

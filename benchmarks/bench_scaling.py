@@ -1,6 +1,6 @@
 """Step time against samples, states and free components, with log-log exponents.
 
-Issue 8, benchmark 3. One quasi-linearization step (linearise, propagate,
+One quasi-linearization step (linearise, propagate,
 sensitivities, least squares) of the synthetic aeroservoelastic LFT, timed
 with the package's fastest path (numba when installed, else the numpy
 loops) and, where it finishes in seconds, the original code

@@ -1,6 +1,6 @@
 """Per-step time and peak memory: before (the original code) and after, in one run.
 
-Cases (issue 8, benchmark 1): the generic UAV (38 states; the synthetic
+Cases: the generic UAV (38 states; the synthetic
 38-state LFT of ``_cases.py`` where it does not exist) on the paper's 101
 samples with its three parameters free, and the same model on a long record
 of 20 000 samples (10 s, into the limit cycle) with 10 free components (the

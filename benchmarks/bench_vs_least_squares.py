@@ -1,6 +1,6 @@
 """lftid against the output-error fit a user would otherwise write with scipy.
 
-Issue 8, benchmark 2. The baselines minimise the same cost, ``sum (y - yM)^2``
+The baselines minimise the same cost, ``sum (y - yM)^2``
 over the same parameters, with ``scipy.optimize.least_squares``
 (trust-region reflective, parameters scaled by their guesses):
 

@@ -72,12 +72,14 @@ def shown_output(page_blocks: list[Block], index: int) -> Block | None:
     """The output a block shows: the ```text block right after it.
 
     Right after: nothing but blank lines between the two, or one paragraph
-    that ends with a colon ("Output (about 2 s):").
+    that ends with a colon ("Output (about 2 s):"). A block without an info
+    string counts too, so that its numbers are compared (the test that
+    every block says what it is fails on it).
     """
     if index + 1 >= len(page_blocks):
         return None
     nxt = page_blocks[index + 1]
-    if nxt.kind != "text":
+    if nxt.kind not in ("text", ""):
         return None
     between = nxt.before.strip()
     if between and ("\n\n" in between or not between.endswith(":")):

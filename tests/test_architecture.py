@@ -1,6 +1,6 @@
 """The package's shape: module and function sizes, imports inside functions, layering.
 
-The rules (README, "Architecture"):
+The rules (docs/architecture.md):
 
 * no module of ``src/lftid`` over 700 lines, no function over 100 lines
   (docstrings excluded), unless its docstring says why it is kept whole

@@ -31,7 +31,8 @@ that these tests can check it:
   :mod:`lftid.config`.
 * Every ``examples/...`` path a page names exists, and every configuration
   a documented ``lftid`` command reads exists (in ``examples/``, or written
-  by an earlier command under ``out/``).
+  by an earlier command under ``out/``). The README's links resolve (the
+  site's pages are checked by ``mkdocs build --strict``).
 * No page speaks of the project's issue numbers.
 """
 
@@ -87,6 +88,7 @@ def test_python_blocks_run_alone_and_print_what_they_show(page, tmp_path, monkey
     monkeypatch.chdir(tmp_path)
     (tmp_path / "examples").symlink_to(EXAMPLES)
     namespace: dict = {}
+    problems = []
     for i, block in enumerate(page_blocks):
         if block.kind != "python":
             continue
@@ -97,14 +99,18 @@ def test_python_blocks_run_alone_and_print_what_they_show(page, tmp_path, monkey
             try:
                 exec(compile(block.code, block.where, "exec"), namespace)
             except Exception as exc:
-                raise AssertionError(f"{block.where}: {type(exc).__name__}: {exc}") from exc
+                problems.append(f"{block.where}: {type(exc).__name__}: {exc}")
+                continue
         printed = out.getvalue()
         shown = shown_output(page_blocks, i)
         if shown is None:
-            assert not printed.strip(), f"{block.where} prints, but shows no output:\n{printed}"
+            if printed.strip():
+                problems.append(f"{block.where} prints, but shows no output:\n{printed}")
             continue
         problem = output_mismatch(shown.code, printed)
-        assert problem is None, f"{block.where} (output at {shown.where}): {problem}"
+        if problem is not None:
+            problems.append(f"{block.where} (output at {shown.where}): {problem}")
+    assert not problems, "\n\n".join(problems)
 
 
 def _scripts():
@@ -180,6 +186,13 @@ def test_every_example_the_documentation_names_exists():
     assert not missing, missing
 
 
+def test_the_readme_links_resolve():
+    """The site's pages check their links (``mkdocs build --strict``); the README is not one."""
+    links = re.findall(r"\]\(([^)\s]+)\)", (ROOT / "README.md").read_text())
+    local = [link.split("#")[0] for link in links if "://" not in link and link.split("#")[0]]
+    assert local and all((ROOT / link).exists() for link in local), local
+
+
 def test_every_configuration_a_documented_command_reads_exists():
     """``lftid flutter typical_section.toml`` named a file that only an HTML comment held."""
     for page in PAGES:
@@ -212,7 +225,8 @@ def test_example_configurations_load_and_build(path):
 def test_no_page_speaks_of_issue_numbers():
     texts = dict(_documentation_texts())
     for extra in ("Makefile", "mkdocs.yml", "docs/make_generic_uav_doc.py"):
-        texts[extra] = (ROOT / extra).read_text()
+        if (ROOT / extra).is_file():
+            texts[extra] = (ROOT / extra).read_text()
     for p in EXAMPLES.rglob("*"):
         if p.suffix in (".py", ".toml", ".csv"):
             texts[str(p.relative_to(ROOT))] = p.read_text()

@@ -101,9 +101,11 @@ print(record.units)"""),
     ("md", """\
 ## What the data determine
 
-The sensitivity of the outputs to each parameter and initial state at the
-guesses, largest first. All are far from zero: each can be estimated. The
-initial state is known here (the shaker starts from rest), so it is held."""),
+The largest change of any output per unit change of each parameter, at the
+guesses. None is zero, so each can be estimated; per unit they differ by
+orders of magnitude, but `kn` is some hundred times larger than `k`, so that
+per relative change the three are comparable. The initial state is known
+here (the shaker starts from rest), so it is held and not tabulated."""),
     ("code", """\
 guess = {"k": 60.0, "c": 1.0, "kn": 5.0e3}
 rest = {"x": 0.0, "v": 0.0}
@@ -188,9 +190,10 @@ plt.show()"""),
 ## What the data determine
 
 At the book's start values, for the eleven derivatives (the initial state
-is held at the measured one). The pitch-damping derivative `Cmq` moves the
-outputs least per unit: its estimate will have the largest absolute
-standard error relative to the others' scale."""),
+is held at the measured one). Per unit change the pitch-damping derivative
+`Cmq` moves the outputs least, but it is ten to a hundred times larger than
+the others: per relative change it is well determined (compare the relative
+errors of the estimate below)."""),
     ("code", """\
 print(lftid.sensitivity(model, record, HFB320_START, HFB320_X0, estimate_x0="none"))"""),
     ("md", """\
@@ -300,10 +303,11 @@ plt.show()"""),
 ## Identification from an actuator step
 
 0.5 s of the response to a 0.1 rad actuator step at 200 Hz, with 1 % sensor
-noise; guesses 20 % off the stiffness terms and twice the damper. The
-plain procedure diverges from these guesses on this unstable plant; the
-default strategy (`aids="auto"`) then continues over growing windows of the
-record, and converges."""),
+noise; guesses 20 % off the stiffness terms and twice the damper. Of the
+three, `th2` moves the output least (relative to its size too): it will
+have the largest relative error. The plain procedure diverges from these
+guesses on this unstable plant; the default strategy (`aids="auto"`) then
+continues over growing windows of the record, and converges."""),
     ("code", """\
 t = np.linspace(0.0, 0.5, 101)
 u = np.full((t.size, 1), 0.1)

@@ -1,7 +1,7 @@
 """The full UAV study (`lftid demo`), run once a session (``full_study`` in conftest.py).
 
 About five minutes on 2 cores: marked ``slow`` (``make bench`` runs it). The quick
-version's structure is tested in ``test_uav_study.py``; here the numbers the README
+version's structure is tested in ``test_uav_study.py``; here the numbers docs/uav-study.md
 quotes are checked against the paper's claims and against independent references.
 """
 

@@ -39,7 +39,7 @@ The families (:data:`FAMILY_NAMES`, built by :func:`family`):
   0.5), (0.5, 2) and (1, 0.5), to other minima of 9 to 70 times the
   reference's ``J/N``, which the automatic strategy keeps by its invariant);
   the four initial states of the study's IC set 3 (``xi14, xi13, xi7,
-  xi12``, chosen by the study by Rcond, README "Table 3") estimated from
+  xi12``, chosen by the study by Rcond; docs/uav-study.md, "Table 3") estimated from
   zero, the other 34 held at zero. Its reference is that set's correct
   solution (Kogan from the truth at ``tol = 1e-8``, as the study's Table 3),
   ``be`` 13 % below the truth. Building it takes some 10 s.
