@@ -23,8 +23,9 @@ def _aid_table(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
     coarse = f"map {n_coarse}x{n_coarse}"
     full = f"map {s.map_size}x{s.map_size}"
     tables = [("line", ("plain", *protocol.aids)), (coarse, ("plain", *protocol.aids))]
+    whole = protocol.full_map and s.best_aid_whole_map  # the best aid on the whole map
     if protocol.full_map:
-        tables.append((full, ("plain",) + ((best,) if best else ())))
+        tables.append((full, ("plain",) + ((best,) if best and whole else ())))
     for grid, aids in tables:
         for aid in aids:
             for mt in METHODS:
@@ -86,7 +87,8 @@ def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
     s = st.settings
     if best is None:
         return {"text": "No aid was run.", "met": None}
-    n = s.map_size if protocol.full_map else len(s.map_th_factors[::s.aid_map_stride])
+    whole = protocol.full_map and s.best_aid_whole_map
+    n = s.map_size if whole else len(s.map_th_factors[::s.aid_map_stride])
     res, parts = {}, []
     for mt in METHODS:
         line = [o for o in _line(outcomes, protocol.grid("line"), best, mt, s.be_paper) if o]
@@ -97,7 +99,7 @@ def _target(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
         res[mt] = {"paper_grid": [n_line, len(line)], "map_fraction": frac,
                    "met": n_line == len(line) and frac >= 0.9}
         parts.append(f"{_SHORT[mt]} {n_line}/{len(line)} of the paper's grid and "
-                     f"{100 * frac:.0f} % of the {n} x {n} map")
+                     f"{100 * frac:.0f} % of the {n} x {n} {'' if whole else 'coarse '}map")
     met = any(v["met"] for v in res.values())
     text = (f"The globalization target (the best aid reaches the truth from every guess of the "
             f"paper's grid and from at least 90 % of the map): with {best}, " + "; ".join(parts) +
@@ -137,7 +139,9 @@ def _maps(st: _Study, outcomes: Sequence[_Outcome], best: str | None,
     md = (["## 7. Maps of the convergence region", "", legend, ""] if protocol.paper else
           ["Maps with the initial state known, without and with the best aid:", "", legend,
            ""])
-    for aid in ("plain",) + ((best,) if best else ()):
+    # the best aid has a map of its own where it ran on every point of it
+    whole = not protocol.full_map or s.best_aid_whole_map
+    for aid in ("plain",) + ((best,) if best and whole else ()):
         panels = {}
         for mt in METHODS:
             outs = [o for o in outcomes if o.grid == protocol.grid("map") and o.aid == aid

@@ -99,8 +99,11 @@ class StudySettings:
         the be line and the coarse map only.
     aid_map_stride : int
         Every aid runs on every ``aid_map_stride``-th point of each map axis
-        (the coarse map); the plain procedures and the best aid on all of
-        them.
+        (the coarse map); the plain procedures on all of them.
+    best_aid_whole_map : bool
+        Also run the best aid on the rest of the map, and judge the
+        globalization target there (:meth:`complete`); otherwise it is judged
+        on the coarse map.
     known_x0 : bool
         Also compare the aids with the data's initial state given (none
         estimated): the protocol where the truth is the least-squares
@@ -129,6 +132,7 @@ class StudySettings:
     aids: tuple[str, ...] = ("auto", "continuation+backtracking+LM+bounds")
     known_x0_aids: tuple[str, ...] = ("fine continuation+backtracking+LM+bounds",)
     aid_map_stride: int = 2
+    best_aid_whole_map: bool = False
     known_x0: bool = True
     max_steps: int = 50
     tol: float = 1e-3
@@ -158,13 +162,14 @@ class StudySettings:
         About three times the default's estimations (2535 against some 1200).
         """
         return cls(map_size=15, aids=("auto", "backtracking+LM", "backtracking+LM+bounds",
-                                      "continuation", "continuation+backtracking+LM+bounds"))
+                                      "continuation", "continuation+backtracking+LM+bounds"),
+                   best_aid_whole_map=True)
 
     @classmethod
     def quick(cls) -> StudySettings:
         """A much smaller study (tests): the paper's grid only, a 3 x 3 map, one aid."""
         return cls(be_line=cls.be_paper, th_extra=None, map_size=3, aids=("LM",),
-                   known_x0_aids=("LM",),
+                   known_x0_aids=("LM",), best_aid_whole_map=True,
                    response_duration=0.2, lco_duration=0.4, lco_be_factors=(1.0, 4.0))
 
     @property

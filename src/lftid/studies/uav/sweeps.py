@@ -83,7 +83,7 @@ def _sweeps(st: _Study, scheduler: Any, protocol: _Protocol) -> list[_Outcome]:
     st.say(f"\nSweeps ({protocol.name}): {len(grids)} estimations on Dask ...")
     outcomes = run(grids, "grids", f"sweeps, {protocol.name}")
     best = _best_aid(outcomes, s, protocol)
-    if best is not None and protocol.full_map:
+    if best is not None and protocol.full_map and s.best_aid_whole_map:
         extra = [(g("map"), best, method, float(a), float(b)) for method in METHODS
                  for a in s.map_th_factors for b in s.map_be_factors
                  if not s.on_coarse_map(a, b)]
