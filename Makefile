@@ -18,7 +18,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mkdocs build --strict --site-dir site
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 # the documentation site (docs/, mkdocs.yml) into site/, warnings as errors
 docs: $(STAMP)
@@ -27,8 +27,8 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
-	# the paper's study on the generic UAV: its basin maps and aid comparison
-	$(BIN)/lftid demo --out benchmarks/out/uav_study
+	# the paper's study on the generic UAV, complete: five aids, a 15 x 15 map
+	$(BIN)/lftid demo --complete --force --out benchmarks/out/uav_study
 
 clean:
 	rm -rf $(VENV) build site *.egg-info src/*.egg-info

@@ -2,8 +2,8 @@
 conftest by name, so nothing here is imported).
 
 ``cubic_toml`` is the one copy of the small cubic-damper experiment that the
-command line, result-folder, report and sweep tests configure; ``tiny_uav_study``
-the one run of the smallest UAV study that the study-page tests read.
+command line, result-folder, report and sweep tests configure; ``quick_demo``
+the one run of ``lftid demo --quick`` that the study's and its page's tests read.
 """
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner, Result
 from hypothesis import settings
 
-from lftid.studies.uav import StudySettings, run_study
+from lftid.cli import cli
 
 # On CI the property tests draw the same examples every run, so that a
 # submission's result does not depend on the draw; locally they explore.
@@ -54,19 +55,37 @@ def cubic_toml() -> Callable[..., str]:
 
 
 @pytest.fixture(scope="session")
-def tiny_uav_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The folder of the UAV study on the smallest grids (about 20 s): one run a session.
+def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Result]:
+    """``lftid demo --quick --workers 0 --json --progress`` (about 50 s), run once a session.
 
-    The study's own code path (:func:`lftid.studies.uav.run_study`) on one be
-    guess, a 2 x 2 map and one aid, without the known-x0 protocol: every other
-    section of ``results.json`` and of the page, in a tenth of ``--quick``'s
-    time, for the tests of the study's page (``--quick`` itself is
-    tests/studies/test_uav_study.py's).
+    Its folder and the command's result (exit code, stdout, stderr): the
+    quick study's own tests (tests/studies/test_uav_study.py) and every test
+    of the study's page read this one run. Its sweeps run in this process
+    (``--workers 0``, the same estimations in the same order): ``make test``
+    already keeps both cores busy. The demo's sweeps on Dask workers are run
+    by the slow Ctrl-C test and ``make bench``, Dask sweeps themselves by
+    tests/analysis/test_sweep.py.
     """
-    out = tmp_path_factory.mktemp("uav-study-tiny")
-    grids = StudySettings(be_paper=(2.0,), be_line=(2.0,), th_extra=None, map_size=2,
-                          aids=("LM",), aid_map_stride=1, known_x0_aids=(),
-                          known_x0=False, response_duration=0.05, lco_duration=0.1,
-                          lco_be_factors=(1.0,))
-    run_study(out, settings=grids, quiet=True, workers=0)
+    out = tmp_path_factory.mktemp("uav-study-quick")
+    result = CliRunner().invoke(cli, ["demo", "--quick", "--workers", "0", "--out", str(out),
+                                      "--json", "--progress"], catch_exceptions=False)
+    return out, result
+
+
+@pytest.fixture(scope="session")
+def quick_uav_study(quick_demo: tuple[Path, Result]) -> Path:
+    """The folder of the quick UAV study (:func:`quick_demo`), which must have succeeded."""
+    out, result = quick_demo
+    assert result.exit_code == 0, result.stderr
     return out
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Keep the tests of the quick study on one xdist worker, so that it runs once.
+
+    ``make test`` runs the tests on two processes (pytest-xdist, ``--dist
+    loadgroup``); a session fixture runs once per process that asks for it.
+    """
+    for item in items:
+        if {"quick_demo", "quick_uav_study"} & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group("quick_demo"))

@@ -30,7 +30,7 @@ OPTIONAL = {"numba", "pyNastran", "casadi", "jax", "cupy", "h5py", "scipy.io"}
 #: Layer of each room of the package: the first name after ``lftid``, or a
 #: longer dotted name where one module of a room sits higher than the rest.
 LAYERS = {
-    "status": 0, "names": 0, "record": 0, "io": 0, "_version": 0,
+    "status": 0, "names": 0, "record": 0, "io": 0, "_version": 0, "progress": 0,
     "io.results": 3,
     "models": 1,
     "numerics": 2, "grid": 2, "simulate": 2,

@@ -17,7 +17,9 @@ from lftid.config import load_config, parse_config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 RESOLVED = Path(__file__).resolve().parent / "resolved"
-NAMES = sorted(p.stem for p in EXAMPLES.glob("*.toml"))
+#: The examples the code before the package could read (estimations and sweeps);
+#: the later ones (a flutter analysis) are built by tests/test_docs.py.
+NAMES = sorted(p.stem for p in RESOLVED.glob("*.json"))
 HFB320_FILE = "../../shared/data/flight/hfb320/hfb320_1_10.asc"
 
 

@@ -133,24 +133,24 @@ def test_the_cubic_demo_page_loads_cleanly_in_chromium(browser, tmp_path):
     assert images(browser) == 3  # one parameter history per method
 
 
-def test_the_uav_study_page_loads_cleanly_in_chromium(browser, tiny_uav_study):
-    assert problems(browser, tiny_uav_study / "report.html") == []
+def test_the_uav_study_page_loads_cleanly_in_chromium(browser, quick_uav_study):
+    assert problems(browser, quick_uav_study / "report.html") == []
     # every figure of the study, and the contents' links, which the checker followed
-    assert images(browser) == len(list(tiny_uav_study.glob("*.png")))
+    assert images(browser) == len(list(quick_uav_study.glob("*.png")))
     assert browser.execute_script("return document.querySelectorAll(\"a[href^='#']\").length")
 
 
-def test_the_uav_study_page_written_elsewhere_still_resolves_its_links(browser, tiny_uav_study,
+def test_the_uav_study_page_written_elsewhere_still_resolves_its_links(browser, quick_uav_study,
                                                                       tmp_path):
     # `lftid report STUDY --out PAGES`: its links to results.json and report.md go back
-    page = write_study_page(tiny_uav_study, tmp_path / "pages")
+    page = write_study_page(quick_uav_study, tmp_path / "pages")
     assert problems(browser, page) == []
 
 
-def test_the_uav_study_page_shows_its_figures_without_the_study_folder(browser, tiny_uav_study,
+def test_the_uav_study_page_shows_its_figures_without_the_study_folder(browser, quick_uav_study,
                                                                      tmp_path):
     alone = tmp_path / "report.html"
-    shutil.copy(tiny_uav_study / "report.html", alone)
+    shutil.copy(quick_uav_study / "report.html", alone)
     found = problems(browser, alone)
     # only the links to the files left behind dangle: the figures are in the page
     assert sorted(found) == [f"link {n}: no file {tmp_path / n}"

@@ -19,9 +19,9 @@ def cubic_folder(tmp_path_factory):
     return out
 
 
-def test_study_kind_tells_the_uav_study_the_cubic_demo_and_anything_else(tiny_uav_study,
+def test_study_kind_tells_the_uav_study_the_cubic_demo_and_anything_else(quick_uav_study,
                                                                           cubic_folder):
-    uav = json.loads((tiny_uav_study / "results.json").read_text())
+    uav = json.loads((quick_uav_study / "results.json").read_text())
     cubic = json.loads((cubic_folder / "results.json").read_text())
     assert study_kind(uav) == "uav"
     assert study_kind(cubic) == "cubic"

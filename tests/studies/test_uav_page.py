@@ -18,9 +18,9 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def study(tiny_uav_study):
-    doc = json.loads((tiny_uav_study / "results.json").read_text())
-    return tiny_uav_study, doc
+def study(quick_uav_study):
+    doc = json.loads((quick_uav_study / "results.json").read_text())
+    return quick_uav_study, doc
 
 
 @pytest.fixture(scope="module")
@@ -57,14 +57,14 @@ def test_each_table_has_the_papers_numbers_beside_ours(page):
                     "Table 3: estimated initial conditions", "Table 4: steps to convergence"):
         assert heading in text, heading
     # Table 2: the paper's first row; Table 3: each set's paper row; Table 4: the paper's
-    # cell at be0 = 20 N mm s^3 (the tiny study's one guess), in a row of its own
+    # row over its eight guesses of be0, in a row of its own
     assert "xi14" in text and "3.640e+01" in text
     for key, row in PAPER_TABLE3.items():
         assert f"{key} (paper)" in text and f"{row['J/N']:.4e}" in text
     for method, short in (("ql2", "QL2"), ("tangent-hyperbolas", "TH"), ("kogan", "Kogan")):
-        cell = PAPER_TABLE4[method][PAPER_TABLE4["be0"].index(20.0)]
+        cells = "".join(f"<td>{re.escape(c)}</td>" for c in PAPER_TABLE4[method])
         assert re.search(rf"<tr class='paper'><td class='l'>{short} \(paper\)</td>"
-                         rf"<td>{re.escape(cell)}</td></tr>", page), method
+                         rf"{cells}</tr>", page), method
         assert f"{short} (ours)" in text
     assert "39.8" in text and "37.6" in text  # the paper's flutter point
 

@@ -7,9 +7,7 @@ import math
 import re
 
 import pytest
-from click.testing import CliRunner
 
-from lftid.cli import cli
 from lftid.studies.uav import METHODS, PAPER_TABLE4, StudySettings, classify, run_study
 from lftid.studies.uav.data import _data
 from lftid.studies.uav.settings import _slug
@@ -21,12 +19,9 @@ CELL = re.compile(r"^(\d+(\*[a-z]*)?|[DMLSFE])$")
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    """`lftid demo --quick --json --progress`, run once for every test of this module."""
-    out = tmp_path_factory.mktemp("uav-study")
-    result = CliRunner().invoke(cli, ["demo", "--quick", "--out", str(out), "--json",
-                                      "--progress"], catch_exceptions=False)
-    return out, result
+def demo(quick_demo):
+    """`lftid demo --quick --json --progress`, run once a session (tests/conftest.py)."""
+    return quick_demo
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,7 @@ quotes are checked against the paper's claims and against independent references
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,3 +72,46 @@ def test_the_verdict_counts_come_from_the_runs(full_study):
     counts = full_study["verdict"]["paper_grid"]["comparison"]["truth"]
     for mt in METHODS:
         assert counts[mt] == sum(r["outcome"] == "truth" for r in grid if r["method"] == mt)
+
+
+def _page_text() -> str:
+    """docs/uav-study.md with its line breaks and runs of spaces made single spaces."""
+    page = Path(__file__).resolve().parents[2] / "docs" / "uav-study.md"
+    return " ".join(page.read_text(encoding="utf-8").split())
+
+
+def _percent(rows: list[dict], grid: str, aid: str) -> dict[str, int]:
+    return {r["method"]: round(100 * r["fraction_truth"]) for r in rows
+            if r["grid"] == grid and r["aid"] == aid}
+
+
+def test_the_study_page_quotes_the_numbers_this_study_measures(full_study):
+    text = _page_text()
+    short = {"ql2": "QL2", "tangent-hyperbolas": "TH", "kogan": "Kogan"}
+    for mt in METHODS:
+        row = " | ".join(full_study["table4"]["paper_grid"]["ours"][mt])
+        assert f"| {short[mt]} (ours) | {row} |" in text, mt
+    runs = full_study["runs"]
+    n = len(runs) + len(full_study["known_x0"]["runs"])
+    assert f"It runs {n} estimations" in text
+    plain = [r for r in runs if r["grid"] == "map" and r["aid"] == "plain"]
+    truth = {mt: sum(r["outcome"] == "truth" for r in plain if r["method"] == mt)
+             for mt in METHODS}
+    assert (f"(Kogan {truth['kogan']}, TH {truth['tangent-hyperbolas']}, "
+            f"QL2 {truth['ql2']} of {len(plain) // len(METHODS)})") in text
+    top = max(full_study["other_solutions"], key=lambda o: o["n_runs"])
+    assert f"reached from {top['n_runs']} runs" in text
+    rows, coarse = full_study["aids"]["rows"], full_study["aids"]["grids"]["coarse_map"]
+    best = full_study["aids"]["best"]
+    for aid, tail in (("auto", "of the guesses"), ("plain", "plain"),
+                      (best, "of the coarse map")):
+        p = _percent(rows, coarse, aid)
+        if aid == "plain":
+            quoted = f"against {p['ql2']}, {p['tangent-hyperbolas']} and {p['kogan']} % {tail}"
+        else:
+            quoted = (f"{p['ql2']} % (QL2), {p['tangent-hyperbolas']} % (TH) and "
+                      f"{p['kogan']} % (Kogan) {tail}")
+        assert quoted in text, aid
+    known = _percent(full_study["known_x0"]["aids"]["rows"], coarse,
+                     "fine continuation+backtracking+LM+bounds")
+    assert f"{known['ql2']} % (QL2) and {known['kogan']} %" in text

@@ -26,11 +26,11 @@ __all__ = ["demo"]
 @click.command(short_help="Run the built-in demonstration: the paper's study on the UAV.",
                epilog="""\b
 Examples:
-  lftid demo                          the study (DEMO_TIME on 2 cores), report in out/demo
-  lftid demo --resume                 continue an interrupted study, nothing run twice
-  lftid demo --complete --out out/all every aid on a 15 x 15 map (COMPLETE_TIME)
-  lftid demo --quick --out out/quick  a much smaller version (QUICK_TIME)
-  lftid demo --cubic --json           the small cubic-damping example""")
+  lftid demo                 the study (about 4 min on 2 cores), report in out/demo
+  lftid demo --resume        continue an interrupted study, nothing run twice
+  lftid demo --complete      every aid on a 15 x 15 map (COMPLETE_TIME), in out/demo-complete
+  lftid demo --quick         a much smaller study (about 1 min), in out/demo-quick
+  lftid demo --cubic --json  the small cubic-damping example, in out/demo-cubic""")
 @click.option("--quick", is_flag=True,
               help="A much smaller study (the paper's be grid only, a 3 x 3 map, one aid).")
 @click.option("--complete", is_flag=True,
