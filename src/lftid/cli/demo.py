@@ -28,7 +28,7 @@ __all__ = ["demo"]
 Examples:
   lftid demo                 the study (about 4 min on 2 cores), report in out/demo
   lftid demo --resume        continue an interrupted study, nothing run twice
-  lftid demo --complete      every aid on a 15 x 15 map (COMPLETE_TIME), in out/demo-complete
+  lftid demo --complete      every aid on a 15 x 15 map (about 30 min), in out/demo-complete
   lftid demo --quick         a much smaller study (about 1 min), in out/demo-quick
   lftid demo --cubic --json  the small cubic-damping example, in out/demo-cubic""")
 @click.option("--quick", is_flag=True,
