@@ -14,12 +14,13 @@ model) are checked where the model is built, :mod:`lftid.config.build`.
 from __future__ import annotations
 
 import functools
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, PlainValidator, ValidationError, model_validator
 from pydantic import create_model as _create_model
 
 from ..cases.registry import CASES
+from ..estimation.covariance import COLOURED_CONVENTIONS
 from ..estimation.options import DEFAULTS
 from ..io.data import FORMATS, DataError, format_of
 from ..names import suggest
@@ -398,6 +399,17 @@ class SignalsRecord(_Record):
 # -- [estimate], [simulate] ----------------------------------------------------------------
 
 
+def _coloured(v: Any) -> bool | str:
+    if isinstance(v, bool) or v in COLOURED_CONVENTIONS:
+        return v
+    raise fail(f"must be true, false or one of {list(COLOURED_CONVENTIONS)}, got "
+               f"{v!r}{suggest(str(v), COLOURED_CONVENTIONS)}.")
+
+
+#: ``coloured_residuals``: true (the textbook convention), false, or a convention's name.
+Coloured = Annotated[bool | str, PlainValidator(_coloured)]
+
+
 class EstimateBase(Table):
     """``[estimate]``: the arguments of :func:`lftid.estimate` (defaults: ``DEFAULTS``)."""
 
@@ -417,7 +429,7 @@ class EstimateBase(Table):
     blowup: Positive = DEFAULTS.blowup
     aids: Aids = DEFAULTS.aids
     # Options left out stay lftid.estimate's defaults (and out of the resolved file).
-    coloured_residuals: Bool | None = None
+    coloured_residuals: Coloured | None = None
     rcond_warning: Positive | None = None
     auto_rcond: Positive | None = None
 

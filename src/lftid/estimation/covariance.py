@@ -11,7 +11,22 @@ and, with maximum-likelihood weighting ``Q = R^-1``, ``P = V^-1``: the
 Cramer-Rao bound of output-error practice. ``R`` is estimated from the
 residuals (diagonal, one variance per output). The correction for coloured
 residuals (Morelli and Klein, J. Aircraft 34(2), 1997) keeps the lags of the
-residual autocorrelation ``Rvv(k) = 1/N sum_i e_{i+k} e_i'`` in ``F``.
+residual autocorrelation in ``F``, in one of two conventions
+(:data:`COLOURED_CONVENTIONS`):
+
+``"morelli-klein"`` (the default, the textbook formula)
+    ``Rvv(k) = 1/N sum_i e_{i+k} e_i'`` for ``k >= 0`` and
+    ``Rvv(-k) = Rvv(k)'``: the biased estimate, whose sum over lags stays
+    positive semi-definite.
+``"sidpac"`` (SIDPAC's ``m_colores``)
+    ``Rvv(k) = 1/(N - k) sum_i e_{i+k} e_i'`` (the unbiased estimate) and
+    the same block at ``-k`` (``m_colores`` treats the autocorrelation as an
+    even function). The two differ where lags are long next to the record
+    (the unbiased estimate weights them up) and where outputs are
+    cross-correlated at a lag (the block is not symmetric).
+
+Both weight the sensitivities with the same ``Q`` and estimate ``R`` the
+same way; only the correlation sum in ``F`` differs.
 """
 
 from __future__ import annotations
@@ -23,7 +38,32 @@ import numpy as np
 
 from .result import Flag
 
-__all__ = ["Uncertainty", "cramer_rao", "noise_covariance", "not_identifiable"]
+__all__ = ["COLOURED_CONVENTIONS", "Uncertainty", "coloured_convention", "cramer_rao",
+           "noise_covariance", "not_identifiable"]
+
+#: The conventions of the coloured-residual correction (the module's docstring).
+COLOURED_CONVENTIONS = ("morelli-klein", "sidpac")
+
+
+def coloured_convention(value: object) -> str | None:
+    """The convention ``coloured_residuals=value`` asks for: ``None`` (white residuals).
+
+    ``False`` or ``None``: no correction; ``True``: ``"morelli-klein"``; or a
+    name of :data:`COLOURED_CONVENTIONS`.
+
+    Raises
+    ------
+    ValueError
+        ``value`` is none of these.
+    """
+    if value is None or value is False:
+        return None
+    if value is True:
+        return COLOURED_CONVENTIONS[0]
+    if isinstance(value, str) and value in COLOURED_CONVENTIONS:
+        return value
+    raise ValueError(f"`coloured_residuals` must be true, false or one of "
+                     f"{list(COLOURED_CONVENTIONS)}, got {value!r}.")
 
 
 @dataclass(frozen=True)
@@ -47,6 +87,9 @@ class Uncertainty:
     flags : list of Flag
         Warnings: components V does not determine, large relative standard
         errors and high correlations.
+    convention : str or None
+        The convention of the correction (:data:`COLOURED_CONVENTIONS`),
+        ``None`` without it.
     """
 
     labels: list[str]
@@ -57,6 +100,7 @@ class Uncertainty:
     noise_covariance: np.ndarray
     coloured: bool
     flags: list[Flag]
+    convention: str | None = None
 
 
 def noise_covariance(residuals: Sequence[np.ndarray], masks: Sequence[np.ndarray]) -> np.ndarray:
@@ -114,7 +158,7 @@ def not_identifiable(V: np.ndarray) -> tuple[np.ndarray, int]:
 
 def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarray],
                residuals: Sequence[np.ndarray], masks: Sequence[np.ndarray],
-               weights: Sequence[np.ndarray] | None, *, coloured: bool = False,
+               weights: Sequence[np.ndarray] | None, *, coloured: bool | str = False,
                max_lag: int | None = None, relative_threshold: float = 0.1,
                correlation_threshold: float = 0.95) -> Uncertainty:
     """Covariance of the estimate from the sensitivities at the solution.
@@ -129,8 +173,10 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     weights : list of ndarray, each (N_r, r, r), or None
         The ``Q_i`` that was minimised; ``None`` for maximum likelihood
         (``Q = R^-1`` with ``R`` estimated here).
-    coloured : bool
-        Correct for coloured residuals (Morelli-Klein).
+    coloured : bool or str
+        Correct for coloured residuals: ``True`` or ``"morelli-klein"`` (the
+        textbook formula), ``"sidpac"`` (SIDPAC's ``m_colores``); see the
+        module's docstring.
     max_lag : int, optional
         Most lags of the residual autocorrelation kept (default all, up to
         1000 per record).
@@ -146,6 +192,7 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     outputs do not depend on a standard error of 0. ``covariance`` stays the
     pseudo-inverse's, finite, for code that multiplies by it.
     """
+    convention = coloured_convention(coloured)
     R = noise_covariance(residuals, masks)
     c = len(labels)
     Rinv = np.diag(1.0 / np.diag(R))
@@ -158,14 +205,21 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
         G = np.einsum("nic,nij->ncj", S, Q)  # G_i = Yz_i' Q_i, (N, c, r)
         V += np.einsum("ncj,njd->cd", G, S)
         em = np.where(m, e, 0.0)
-        if not coloured:
+        if convention is None:
             F += np.einsum("ncj,jk,ndk->cd", G, R, G)
             continue
         K = min(N - 1, 1000 if max_lag is None else int(max_lag))
+        sidpac = convention == "sidpac"
         for k in range(K + 1):
-            Rk = em[k:].T @ em[: N - k] / N  # Rvv(k) = E[v_{i+k} v_i']
+            # Rvv(k) = E[v_{i+k} v_i'], biased (1/N) or unbiased (1/(N - k))
+            Rk = em[k:].T @ em[: N - k] / (N - k if sidpac else N)
             term = np.einsum("ncj,jk,ndk->cd", G[k:], Rk, G[: N - k])
-            F += term if k == 0 else term + term.T
+            if k == 0:
+                F += term
+            elif sidpac:  # the same block at -k: sum_i G_i Rvv(k) G_{i+k}'
+                F += term + np.einsum("ncj,jk,ndk->cd", G[: N - k], Rk, G[k:])
+            else:  # Rvv(-k) = Rvv(k)': the transpose of the +k term
+                F += term + term.T
     Vinv = np.linalg.pinv(V)
     P = Vinv @ F @ Vinv
     P = 0.5 * (P + P.T)
@@ -188,5 +242,5 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
         for j in range(i + 1, c):
             if seen[i] and seen[j] and abs(corr[i, j]) > correlation_threshold:
                 flags.append(Flag.correlation(labels[i], labels[j], corr[i, j]))
-    return Uncertainty(list(labels), np.asarray(values, dtype=float), P, se, corr, R, coloured,
-                       flags)
+    return Uncertainty(list(labels), np.asarray(values, dtype=float), P, se, corr, R,
+                       convention is not None, flags, convention)

@@ -34,7 +34,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              cost_tol: float = DEFAULTS.cost_tol, max_steps: int = DEFAULTS.max_steps,
              bounds: Mapping[str, tuple[float, float]] | None = None,
              blowup: float = DEFAULTS.blowup,
-             coloured_residuals: bool = DEFAULTS.coloured_residuals,
+             coloured_residuals: bool | str = DEFAULTS.coloured_residuals,
              rcond_warning: float = DEFAULTS.rcond_warning,
              auto_rcond: float = DEFAULTS.auto_rcond, damping: Backtracking | bool | None = None,
              levenberg_marquardt: LevenbergMarquardt | bool | None = None,
@@ -88,8 +88,11 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         Bounds on parameters; leaving them counts as divergence.
     blowup : float
         Diverged when ``J/N`` exceeds ``blowup`` times its initial value.
-    coloured_residuals : bool
-        Correct the Cramer-Rao bounds for coloured residuals (Morelli-Klein).
+    coloured_residuals : bool or str
+        Correct the Cramer-Rao bounds for coloured residuals: ``True`` or
+        ``"morelli-klein"`` (the textbook formula), ``"sidpac"`` (SIDPAC's
+        ``m_colores``: unbiased lags, the same block at -k); see
+        :mod:`lftid.estimation.covariance`.
     rcond_warning : float
         Warn when the Rcond of V (columns scaled to unit norm) falls below this.
     auto_rcond : float
@@ -245,7 +248,7 @@ def _recorded_options(model: Model, opts: EstimateOptions, procedure: Procedure,
                 max_steps=opts.max_steps, bounds=bounds, blowup=opts.blowup,
                 weights="ml" if opts.ml else ("given" if opts.weights is not None
                                               else "identity"),
-                coloured_residuals=bool(opts.coloured_residuals), auto_x0=opts.auto_x0,
+                coloured_residuals=opts.analysis().coloured or False, auto_x0=opts.auto_x0,
                 damping=repr(opts.damping) if opts.damping else None,
                 levenberg_marquardt=repr(opts.levenberg_marquardt)
                 if opts.levenberg_marquardt else None, start=repr(opts.start),

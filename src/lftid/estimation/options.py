@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..names import shown
+from .covariance import coloured_convention
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .strategy import AUTO, Auto
 
@@ -51,8 +52,9 @@ class EstimateDefaults:
         Most linear least-squares solves.
     blowup : float
         Diverged when ``J/N`` exceeds this multiple of the initial one.
-    coloured_residuals : bool
-        Correct the Cramer-Rao bounds for coloured residuals.
+    coloured_residuals : bool or str
+        Correct the Cramer-Rao bounds for coloured residuals: ``True`` or
+        ``"morelli-klein"``, ``"sidpac"`` (:mod:`.covariance`).
     rcond_warning : float
         Warn when the Rcond of ``V`` falls below it.
     auto_rcond : float
@@ -120,8 +122,9 @@ class Analysis:
     ----------
     ml : bool
         Maximum-likelihood weighting, ``Q = R^-1`` renewed every iteration.
-    coloured : bool
-        Correct the Cramer-Rao bounds for coloured residuals.
+    coloured : str or None
+        The convention of the coloured-residual correction of the Cramer-Rao
+        bounds (:data:`~.covariance.COLOURED_CONVENTIONS`); ``None``: white.
     rcond_warning : float
         Warn when the Rcond of the scaled V falls below this.
     auto_x0 : float or None
@@ -129,7 +132,7 @@ class Analysis:
     """
 
     ml: bool = False
-    coloured: bool = False
+    coloured: str | None = None
     rcond_warning: float = DEFAULTS.rcond_warning
     auto_x0: float | None = None
 
@@ -165,7 +168,7 @@ class EstimateOptions:
     max_steps: int = DEFAULTS.max_steps
     bounds: Mapping[str, tuple[float, float]] | None = None
     blowup: float = DEFAULTS.blowup
-    coloured_residuals: bool = DEFAULTS.coloured_residuals
+    coloured_residuals: bool | str = DEFAULTS.coloured_residuals
     rcond_warning: float = DEFAULTS.rcond_warning
     auto_rcond: float = DEFAULTS.auto_rcond
     damping: Backtracking | None = None
@@ -189,6 +192,7 @@ class EstimateOptions:
                            _aid(self.levenberg_marquardt, LevenbergMarquardt,
                                 "levenberg_marquardt"))
         object.__setattr__(self, "aids", _strategy(self.aids))
+        coloured_convention(self.coloured_residuals)  # a clear error for a bad value
         if self.aids == "none" and self.explicit_aids:
             given = ", ".join(self.explicit_aids)
             raise ValueError(f"`aids='none'` asks for the plain procedure, but {given} "
@@ -254,7 +258,7 @@ class EstimateOptions:
 
     def analysis(self) -> Analysis:
         """What the engine computes besides the estimate."""
-        return Analysis(ml=self.ml, coloured=bool(self.coloured_residuals),
+        return Analysis(ml=self.ml, coloured=coloured_convention(self.coloured_residuals),
                         rcond_warning=float(self.rcond_warning),
                         auto_x0=float(self.auto_rcond) if self.auto_x0 else None)
 
