@@ -7,13 +7,16 @@ from pathlib import Path
 import click
 
 from ..demo import run_cubic_demo, run_demo
+from ..io.folders import claim
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
     Output,
     common_options,
     estimate_brief,
+    force_option,
     guard,
+    no_force_with_resume,
     resumable,
 )
 
@@ -23,11 +26,11 @@ __all__ = ["demo"]
 @click.command(short_help="Run the built-in demonstration: the paper's study on the UAV.",
                epilog="""\b
 Examples:
-  lftid demo                          the study (DEMO_TIME on 2 cores), report in out/demo
-  lftid demo --resume                 continue an interrupted study, nothing run twice
-  lftid demo --complete --out out/all every aid on a 15 x 15 map (COMPLETE_TIME)
-  lftid demo --quick --out out/quick  a much smaller version (QUICK_TIME)
-  lftid demo --cubic --json           the small cubic-damping example""")
+  lftid demo                 the study (about 4 min on 2 cores), report in out/demo
+  lftid demo --resume        continue an interrupted study, nothing run twice
+  lftid demo --complete      every aid on a 15 x 15 map (COMPLETE_TIME), in out/demo-complete
+  lftid demo --quick         a much smaller study (about 1 min), in out/demo-quick
+  lftid demo --cubic --json  the small cubic-damping example, in out/demo-cubic""")
 @click.option("--quick", is_flag=True,
               help="A much smaller study (the paper's be grid only, a 3 x 3 map, one aid).")
 @click.option("--complete", is_flag=True,
@@ -35,13 +38,16 @@ Examples:
 @click.option("--cubic", is_flag=True,
               help="Identify the small cubic-damping oscillator instead of the UAV study.")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
-              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: no Dask.")
+              help="Dask worker processes of the sweeps [default: min(2, CPUs)]; 0: run in "
+                   "this process, no Dask.")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted study in OUT: finished estimations are read back.")
-@common_options("out/demo")
+@force_option
+@common_options("out/demo (out/demo-quick, out/demo-complete, out/demo-cubic)")
 @guard
-def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool, out: Path | None,
-         as_json: bool, quiet: bool, progress: bool | None) -> int:
+def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: bool,
+         force: bool, out: Path | None, as_json: bool, quiet: bool,
+         progress: bool | None) -> int:
     """Reproduce the paper's numerical study (section VI) on the generic UAV.
 
     Responses, data, Tables 2-4, convergence maps with and without the
@@ -52,9 +58,15 @@ def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: 
     reach them (the study's sanity check).
     """
     io = Output(as_json, quiet, progress)
-    folder = out or Path("out") / "demo"
+    no_force_with_resume(force, resume)
     if sum((quick, complete, cubic)) > 1:
         raise click.UsageError("choose one of --quick, --complete and --cubic.")
+    # The study writes its files itself (lftid.studies.uav); the folder is claimed here.
+    kind = ("demo-cubic" if cubic else "demo-quick" if quick else
+            "demo-complete" if complete else "demo")
+    # each variant its own default folder: one never refuses to follow another
+    folder = out or Path("out") / kind
+    io.cleared(folder, claim(folder, kind, force=force))
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:
         with resumable("run it again (it takes seconds)"):

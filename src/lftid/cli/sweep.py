@@ -10,10 +10,19 @@ from typing import Any
 import click
 
 from ..analysis.sweep import sweep as run_sweep
-from ..analysis.sweep import tasks_from_config
+from ..io.folders import claim
 from ..status import Status
-from .inputs import load, out_dir, section
-from .output import EXIT_NOT_CONVERGED, EXIT_OK, Output, common_options, guard, resumable
+from .inputs import load, out_dir, section, sweep_tasks
+from .output import (
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    Output,
+    common_options,
+    force_option,
+    guard,
+    no_force_with_resume,
+    resumable,
+)
 
 __all__ = ["sweep"]
 
@@ -29,14 +38,16 @@ Examples:
 @click.option("--scheduler", metavar="ADDRESS", default=None,
               help="Dask scheduler address (tcp://host:port), 'local' (an in-process "
                    "cluster, the default) or 'serial' (no Dask).")
-@click.option("--workers", type=click.IntRange(min=1), default=None,
-              help="Workers of the local cluster [default: [sweep] workers, else 2].")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Workers of the local cluster [default: [sweep] workers, else 2]; 0: run "
+                   "in this process, no Dask (as --scheduler serial).")
 @click.option("--processes", is_flag=True, default=None,
               help="Local cluster of worker processes instead of threads.")
+@force_option
 @common_options("out/<config>/sweep")
 @guard
 def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
-          processes: bool | None, out: Path | None, as_json: bool, quiet: bool,
+          processes: bool | None, force: bool, out: Path | None, as_json: bool, quiet: bool,
           progress: bool | None) -> int:
     """Run one estimation per point of the [sweep] grid of CONFIG.
 
@@ -47,10 +58,12 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
     (`lftid report OUT`). Exit code 1 when no run converged or a run raised.
     """
     io = Output(as_json, quiet, progress)
+    no_force_with_resume(force, resume)
     cfg = load(config)
     sw = section(cfg, "sweep", config)
-    tasks = tasks_from_config(cfg)
+    tasks = sweep_tasks(cfg, config)
     folder = out_dir(out, cfg, "sweep")
+    io.cleared(folder, claim(folder, "sweep", force=force))
     again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
     with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \
             resumable(f"the finished runs are kept in {folder}; continue with `{again}`"):
@@ -59,14 +72,14 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
             bar.set_postfix_str(f"run {i}: {run['status']}")
         result = run_sweep(
             tasks, scheduler=scheduler or sw.get("scheduler"),
-            workers=workers or sw.get("workers"),
+            workers=workers if workers is not None else sw.get("workers"),
             processes=processes if processes is not None else sw.get("processes", False),
             out=folder, resume=resume, on_result=done, meta={"config": cfg.data})
     cmap = result.convergence_map()
     errors = [r for r in result.runs if r["status"] == Status.ERROR]
     io.say(f"{len(result.runs)} runs ({len(result.ran)} run now, {len(result.reused)} "
            f"resumed), {result.n_converged} converged")
-    io.say(cmap.text())
+    io.say(result.text())
     for r in errors[:5]:
         io.say(f"run {r['index']} raised: {r['error']}")
     io.say(f"result: {folder}")
