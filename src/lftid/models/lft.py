@@ -27,10 +27,14 @@ from .base import ExplicitLoop, JacobianDerivative, Model, ModelEvaluation
 from .checks import check_bounds
 from .nonlinear import Nonlinearity, NonlinearityEvaluation, as_nonlinearity
 from .parametric import ConstantMatrix, ParametricMatrix, as_parametric
+from .sparsity import ThetaProducts
 
 __all__ = ["IllPosedLoopError", "JacobianDerivativeParts", "JacobianParts", "LFTModel"]
 
 _MATRICES = ("A", "B1", "B2", "C1", "C2", "D11", "D12", "D21", "D22")
+#: The blocks of Appendix A's coefficients, multiplying ``x``, ``u`` and ``q``.
+_COEFFICIENTS = {"Mth": ("A", "B1", "B2"), "Hth": ("C1", "D11", "D12"),
+                 "Gth": ("C2", "D21", "D22")}
 
 
 class IllPosedLoopError(ValueError):
@@ -62,11 +66,14 @@ class JacobianParts:
 
     ``fx = A + B2 qz[:, :, :n]``, ``fw = [Mth, 0] + B2 qz[:, :, n:]``, and
     ``hx``, ``hw`` alike with ``C1``, ``D12``, ``Hth``; ``qz = dq/dz`` is
-    (N, nq, n + nw) and ``Mth``, ``Hth`` are (N, rows, d).
+    (N, nq, n + nw) and ``Mth``, ``Hth`` are (N, rows, d), views of their
+    transposes (N, d, rows). ``f_in = B1 u + B2 q`` is the part of ``f`` that
+    is not ``A x`` (the linearisation's forcing needs it alone). ``f``, ``h``
+    and ``f_in`` are None where the parts were asked without the values.
     """
 
-    f: np.ndarray
-    h: np.ndarray
+    f: np.ndarray | None
+    h: np.ndarray | None
     A: np.ndarray
     B2: np.ndarray
     C1: np.ndarray
@@ -74,6 +81,7 @@ class JacobianParts:
     qz: np.ndarray
     Mth: np.ndarray
     Hth: np.ndarray
+    f_in: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -211,6 +219,7 @@ class LFTModel(Model):
             k: (lo, hi) for k, lo, hi in check_bounds(bounds, self.parameter_names)}}
         self._index = {key: np.array([theta.index(p) for p in self._mats[key].parameter_names],
                                      dtype=int) for key in _MATRICES}
+        self._build_products()
         self.state_names = check_names(states, n, "x", "states")
         self.input_names = check_names(inputs, dims["m"], "u", "inputs")
         self.output_names = check_names(outputs, dims["r"], "y", "outputs")
@@ -220,6 +229,34 @@ class LFTModel(Model):
         self.loop_maxiter = int(loop_maxiter)
 
     # -- structure ------------------------------------------------------------
+
+    def _build_products(self) -> None:
+        """The sparse products of Appendix A's coefficients, from the blocks' supports (once).
+
+        ``(dK/dth) z`` for ``Mth``, ``Hth``, ``Gth`` (eqs. A5-A7), and for their
+        directional derivatives (tangent hyperbolas) the terms ``(d2K/dth dth
+        . dth) z`` (non-affine blocks only: an affine block's vanish) and
+        ``(dK/dth) dz``.
+        """
+        d = len(self.theta_names)
+        support = {}
+        for key in _MATRICES:
+            mat, idx = self._mats[key], self._index[key]
+            full = np.zeros((d, *mat.shape), dtype=bool)
+            if idx.size:
+                full[idx] = mat.d1_support()
+            support[key] = full
+
+        def second(key: str) -> np.ndarray:
+            return support[key] if not self._mats[key].is_affine else \
+                np.zeros_like(support[key])
+
+        self._products = {name: ThetaProducts([support[k] for k in keys])
+                          for name, keys in _COEFFICIENTS.items()}
+        # d/de of (dKx/dth) x + (dKu/dth) u + (dKq/dth) q along (dx, dq, dth)
+        self._d_products = {name: ThetaProducts([second(kx), support[kx], second(ku),
+                                                 second(kq), support[kq]])
+                            for name, (kx, ku, kq) in _COEFFICIENTS.items()}
 
     @property
     def n_loop(self) -> tuple[int, int]:
@@ -383,11 +420,13 @@ class LFTModel(Model):
         h = x @ M["C1"].T + u @ M["D11"].T + q @ M["D12"].T
         return f, h
 
-    def jacobian_parts(self, t, x, w, u) -> JacobianParts:
+    def jacobian_parts(self, t, x, w, u, values: bool = True) -> JacobianParts:
         """``phi``, ``h`` and their Jacobians in the LFT's own low-rank form.
 
         The estimator propagates with ``fx = A + B2 dq/dx`` without ever
-        forming the (N, n, n) array; :meth:`evaluate` closes it.
+        forming the (N, n, n) array; :meth:`evaluate` closes it. With
+        ``values=False`` ``f``, ``h`` and ``f_in`` are not formed (a
+        linearisation point whose Jacobians alone are used).
         """
         t, x, w, u = self._check(t, x, w, u)
         d = self.n_theta
@@ -400,24 +439,28 @@ class LFTModel(Model):
         else:
             _p, ev = self._solve_loop(t, x, u, w[d:], V, 1)
             q = ev.q
-        f, h = self._rhs_output(x, u, q, M)
+        f = h = f_in = None
+        if values:
+            f_in = u @ M["B1"].T + q @ M["B2"].T
+            f = x @ M["A"].T + f_in
+            h = x @ M["C1"].T + u @ M["D11"].T + q @ M["D12"].T
         coeffs = self._coefficients(x, u, q, V)
         qz = self._loop_jacobian(t, ev, coeffs, V) if self.nonlinearity \
             else np.zeros((N, 0, self.n_states + self.n_parameters))
         return JacobianParts(f, h, M["A"], M["B2"], M["C1"], M["D12"], qz, coeffs["Mth"],
-                              coeffs["Hth"])
+                              coeffs["Hth"], f_in)
 
     def _coefficients(self, x, u, q, V: _Values) -> dict[str, np.ndarray]:
-        """``Mth``, ``Hth``, ``Gth`` of Appendix A (eqs. A5-A7), each (N, rows, d)."""
+        """``Mth``, ``Hth``, ``Gth`` of Appendix A (eqs. A5-A7), each (N, rows, d).
+
+        Column l is ``(dKx/dth_l) x + (dKu/dth_l) u + (dKq/dth_l) q``, formed
+        from the slices' non-zero entries (:class:`~.sparsity.ThetaProducts`);
+        each is a view of its (N, d, rows) transpose.
+        """
         dM = V.dM
-
-        def th_block(kx: str, ku: str, kq: str) -> np.ndarray:
-            # column l is (dKx/dth_l) x + (dKu/dth_l) u + (dKq/dth_l) q
-            return (np.einsum("lij,nj->nil", dM[kx], x) + np.einsum("lij,nj->nil", dM[ku], u)
-                    + np.einsum("lij,nj->nil", dM[kq], q))
-
-        return {"Mth": th_block("A", "B1", "B2"), "Hth": th_block("C1", "D11", "D12"),
-                "Gth": th_block("C2", "D21", "D22")}
+        return {name: self._products[name]([dM[k] for k in keys], (x, u, q)
+                                           ).transpose(0, 2, 1)
+                for name, keys in _COEFFICIENTS.items()}
 
     def _loop_jacobian(self, t, ev: NonlinearityEvaluation, coeffs, V: _Values) -> np.ndarray:
         """``dq/dz`` (N, nq, n + nw), closing the loop (Appendix B).
@@ -493,7 +536,7 @@ class LFTModel(Model):
                                                                       dbe)
             dNbe = np.einsum("nija,nj->nia", ev.q_pbe, dp) + np.einsum("niab,b->nia",
                                                                         ev.q_bebe, dbe)
-            dGth = self._d_th_block("C2", "D21", "D22", x, u, q, dx, dq, dK, ddK, dM)
+            dGth = self._d_th_block("Gth", x, u, q, dx, dq, ddK, dM)
             Np, _Nbe, Gth = ev.q_p, ev.q_be, coeffs["Gth"]
             dR = np.concatenate([
                 np.einsum("nij,jk->nik", dNp, M["C2"]) + np.einsum("nij,jk->nik", Np, dK["C2"]),
@@ -507,17 +550,20 @@ class LFTModel(Model):
                 dqz = np.linalg.solve(Kmat, dR - np.einsum("nij,njk->nik", dKmat, qz))
             else:
                 dqz = dR
-        dMth = self._d_th_block("A", "B1", "B2", x, u, q, dx, dq, dK, ddK, dM)
-        dHth = self._d_th_block("C1", "D11", "D12", x, u, q, dx, dq, dK, ddK, dM)
+        dMth = self._d_th_block("Mth", x, u, q, dx, dq, ddK, dM)
+        dHth = self._d_th_block("Hth", x, u, q, dx, dq, ddK, dM)
         return JacobianDerivativeParts(dK["A"], dK["B2"], M["B2"], dK["C1"], dK["D12"],
                                         M["D12"], qz, dqz, dMth, dHth)
 
-    @staticmethod
-    def _d_th_block(kx, ku, kq, x, u, q, dx, dq, dK, ddK, dM):
-        """Directional derivative of ``(dKx/dth) x + (dKu/dth) u + (dKq/dth) q``."""
-        return (np.einsum("lij,nj->nil", ddK[kx], x) + np.einsum("lij,nj->nil", dM[kx], dx)
-                + np.einsum("lij,nj->nil", ddK[ku], u)
-                + np.einsum("lij,nj->nil", ddK[kq], q) + np.einsum("lij,nj->nil", dM[kq], dq))
+    def _d_th_block(self, name, x, u, q, dx, dq, ddK, dM):
+        """Directional derivative of ``(dKx/dth) x + (dKu/dth) u + (dKq/dth) q`` (N, rows, d).
+
+        ``(ddKx) x + (dKx) dx + (ddKu) u + (ddKq) q + (dKq) dq`` by the sparse
+        products; the terms of an affine block's ``ddK`` vanish and are skipped.
+        """
+        kx, ku, kq = _COEFFICIENTS[name]
+        return self._d_products[name]([ddK[kx], dM[kx], ddK[ku], ddK[kq], dM[kq]],
+                                      (x, dx, u, q, dq)).transpose(0, 2, 1)
 
     def _d_close(self, dKx, dKth, Kq, dKq, qz, dqz):
         n = self.n_states

@@ -9,7 +9,11 @@ Each matrix of an LFT model (MATH.md section 1, eqs. 8-11) is one of
 
 All three give ``value(th)`` of shape (rows, cols), ``d1(th)`` of shape
 (d, rows, cols) and ``d2(th)`` of shape (d, d, rows, cols), where ``th`` is
-the vector of the matrix's own :attr:`parameter_names` (d of them).
+the vector of the matrix's own :attr:`parameter_names` (d of them), and
+``d1_support()``, the entries of each ``d1`` slice that can be non-zero at
+any ``th``: an element parameter's slice has one, so the model multiplies
+by it with an index instead of a dense product
+(:mod:`lftid.models.sparsity`).
 """
 
 from __future__ import annotations
@@ -89,6 +93,14 @@ class ParametricMatrix(ABC):
     def d2(self, th: np.ndarray) -> np.ndarray:
         """Second derivatives, shape (d, d, rows, cols)."""
 
+    def d1_support(self) -> np.ndarray:
+        """Where ``d1`` can be non-zero, whatever ``th``: bool, shape (d, rows, cols).
+
+        The default, every entry, is right for any matrix; the subclasses
+        know better. A second derivative vanishes wherever the first does.
+        """
+        return np.ones((len(self.parameter_names), *self.shape), dtype=bool)
+
 
 class ConstantMatrix(ParametricMatrix):
     """A matrix that depends on no parameter."""
@@ -120,6 +132,9 @@ class ConstantMatrix(ParametricMatrix):
 
     def d2(self, th: np.ndarray) -> np.ndarray:
         return np.zeros((0, 0, *self.shape))
+
+    def d1_support(self) -> np.ndarray:
+        return np.zeros((0, *self.shape), dtype=bool)
 
     def __repr__(self) -> str:
         return f"ConstantMatrix(shape={self.shape})"
@@ -194,6 +209,9 @@ class AffineMatrix(ParametricMatrix):
         d = len(self.parameter_names)
         return np.zeros((d, d, *self.shape))
 
+    def d1_support(self) -> np.ndarray:
+        return self._D != 0.0
+
     def __repr__(self) -> str:
         return f"AffineMatrix(shape={self.shape}, parameters={list(self.parameter_names)})"
 
@@ -263,6 +281,8 @@ class SymbolicMatrix(ParametricMatrix):
         jac = [mat.diff(s) for s in syms]
         hess = [[jac[a].diff(s) for s in syms] for a in range(d)]
         self._affine = all(h.is_zero_matrix for row in hess for h in row)
+        self._support = np.array([[[not (e == 0) for e in row] for row in j.tolist()]
+                                  for j in jac], dtype=bool).reshape(d, *self.shape)
         self._value = CompiledArray(mat, [syms], [False])
         self._d1 = CompiledArray(sympy.Array([j.tolist() for j in jac]), [syms], [False]) \
             if d else None
@@ -289,6 +309,9 @@ class SymbolicMatrix(ParametricMatrix):
         if self._d2 is None:
             return np.zeros((0, 0, *self.shape))
         return self._d2(np.asarray(th, dtype=float))[0]
+
+    def d1_support(self) -> np.ndarray:
+        return self._support.copy()
 
     def __repr__(self) -> str:
         return f"SymbolicMatrix(shape={self.shape}, parameters={list(self.parameter_names)})"
