@@ -25,6 +25,7 @@ from lftid.estimation.linearize import (
 from lftid.estimation.procedures import PROCEDURES, QL2, get_procedure
 from lftid.estimation.propagate import propagate
 from lftid.grid import Grid, compiled_available, use_compiled
+from lftid.numerics import linear_rk4 as lin_mod
 from lftid.numerics import rk4 as rk4_mod
 from lftid.simulate import integrate_fixed
 
@@ -160,7 +161,8 @@ def test_the_evaluator_caches_the_low_rank_parts_across_the_steps_of_an_iteratio
                            cubic_damper_record(n_samples=21))
     calls = []
     original = model.jacobian_parts
-    monkeypatch.setattr(model, "jacobian_parts", lambda *a: calls.append(1) or original(*a))
+    monkeypatch.setattr(model, "jacobian_parts",
+                        lambda *a, **k: calls.append(1) or original(*a, **k))
     evaluator = Evaluator(model, ev.t, ev.u, traj)
     linearize(model, QL2, ev.t, ev.u, traj, None, evaluator)
     linearize(model, get_procedure("kogan"), ev.t, ev.u, traj, increment_for(traj), evaluator)
@@ -247,23 +249,24 @@ def test_the_compiled_kernel_source_is_right_when_run_as_python(zoh):
     wc, xc = np.array([0, 3]), np.array([2])
     n = model.n_states
     c = 1 + wc.size + xc.size
-    Y0 = np.zeros((n, c))
-    Y0[:, 0] = x0
-    Y0[xc, 1 + wc.size + np.arange(xc.size)] = 1.0
+    Y0 = np.zeros((c, n))  # the kernel's layout: columns as rows
+    Y0[0] = x0
+    Y0[1 + wc.size + np.arange(xc.size), xc] = 1.0
     S = grid.n_steps
-    nodes, mids = np.empty((S + 1, n, c)), np.empty((S, n, c))
-    g0 = lin.f0 - lin.Mx.matvec(traj.x)
-    G = np.concatenate([g0[:, :, None], lin.Mw[:, :, wc]], axis=2)
-    kernel = getattr(rk4_mod.rk4_linear_kernel, "py_func", rk4_mod.rk4_linear_kernel)
-    helpers = {k: getattr(rk4_mod, k) for k in ("_axpy", "_update", "_lin_deriv")}
+    nodes, mids = np.empty((S + 1, c, n)), np.empty((S, c, n))
+    G = prop_mod.forcing(lin, traj.x, wc)
+    MU = np.concatenate([lin.Mx.const, lin.Mx.left], axis=1).T.copy()
+    kernel = getattr(lin_mod.rk4_linear_kernel, "py_func", lin_mod.rk4_linear_kernel)
+    helpers = {k: getattr(lin_mod, k) for k in rk4_mod._LINEAR_HELPERS}
     try:
         for k, fn in helpers.items():
-            setattr(rk4_mod, k, getattr(fn, "py_func", fn))
-        kernel(np.zeros((0, n, n)), lin.Mx.const, lin.Mx.left, lin.Mx.right, G, Y0, ev.start,
-               ev.mid, ev.end, grid.h, nodes, mids)
+            setattr(lin_mod, k, getattr(fn, "py_func", fn))
+        kernel(np.zeros((0, n, n)), MU, lin.Mx.right, G, Y0, ev.start, ev.mid, ev.end, grid.h,
+               nodes, mids)
     finally:
         for k, fn in helpers.items():
-            setattr(rk4_mod, k, fn)
+            setattr(lin_mod, k, fn)
+    nodes, mids = nodes.transpose(0, 2, 1), mids.transpose(0, 2, 1)
     ref_nodes, ref_mids = ref_propagate(ref_linearize(model, QL2, ev.t, ev.u, traj, None), ev,
                                         grid, traj.x, x0, wc, xc)
     assert_close(nodes, ref_nodes)

@@ -107,6 +107,12 @@ class LinearModel:
     h0 : ndarray, shape (E, r)
     Hx : ndarray, shape (E, r, n)
     Hw : ndarray, shape (E, r, nw)
+    forcing : ndarray, shape (E, 1 + nw, n), optional
+        ``[g0; Mw^T]`` with ``g0 = f0 - Mx x_k``, the forcing of the
+        particular solution: the propagation's layout, where the
+        linearisation forms it directly (an LFT's, in which ``A x_k``
+        cancels); ``Mw`` is then a view of its rows.
+        :func:`~.propagate.forcing` forms it otherwise.
     """
 
     f0: np.ndarray
@@ -115,6 +121,7 @@ class LinearModel:
     h0: np.ndarray
     Hx: np.ndarray
     Hw: np.ndarray
+    forcing: np.ndarray | None = None
 
 
 class Evaluator:
@@ -155,13 +162,18 @@ class Evaluator:
             self._cache[key] = ev
         return ev
 
-    def parts(self, g_x: float, g_w: float, D: Trajectory | None) -> JacobianParts:
-        """The LFT's low-rank Jacobian parts at ``z_k + g D``."""
+    def parts(self, g_x: float, g_w: float, D: Trajectory | None,
+              values: bool = True) -> JacobianParts:
+        """The LFT's low-rank Jacobian parts at ``z_k + g D``.
+
+        ``values=False``: the Jacobians alone will do (``f`` and ``h`` are
+        not formed unless an earlier call asked for them).
+        """
         key = (g_x, g_w)
         pt = self._parts.get(key)
-        if pt is None:
+        if pt is None or (values and pt.f is None):
             x, w = self._point(g_x, g_w, D)
-            pt = self.model.jacobian_parts(self.t, x, w, self.u)
+            pt = self.model.jacobian_parts(self.t, x, w, self.u, values=values)
             self._parts[key] = pt
         return pt
 
@@ -229,10 +241,18 @@ def linearize(model: Model, procedure: Procedure, t: np.ndarray, u: np.ndarray,
     return LinearModel(f0, Mx, Mw, h0, Hx, Hw)
 
 
-def _pad_theta(Kth: np.ndarray, nw: int) -> np.ndarray:
-    """``[Kth, 0]``: the theta columns, zero for the nonlinearity's parameters."""
-    out = np.zeros((*Kth.shape[:2], nw))
-    out[:, :, : Kth.shape[2]] = Kth
+def _low_rank_product(Delta: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x @ Delta.T`` (E, n) for a constant ``Delta`` (n, n) that is mostly zero.
+
+    The difference of two state matrices whose parameters are single elements
+    (``A(th_k) - A(th_k + D/2)`` of Kogan's step) has a handful of non-zero
+    entries: by index. A dense one: one BLAS product.
+    """
+    rows, cols = np.nonzero(Delta)
+    if rows.size > Delta.shape[0]:
+        return x @ Delta.T
+    out = np.zeros_like(x)
+    np.add.at(out, (slice(None), rows), x[:, cols] * Delta[rows, cols])
     return out
 
 
@@ -245,48 +265,97 @@ def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: n
     factors: ``a phi'`` gives ``a A + (a B2) dq/dx``, ``a/2 phi''[D]`` gives
     ``a/2 (dA + dB2 dq/dx + B2 d(dq/dx))``. The sums are those of the dense
     path, regrouped.
+
+    ``Mw`` is built transposed, (E, nw, n) rows of a buffer whose row 0 is
+    the particular solution's forcing ``g0 = f0 - Mx x_k`` (eq. 29): the
+    layout the propagation consumes (:func:`~.propagate.forcing`). In ``g0``
+    the state matrix cancels, ``f0 = a0 (A x_k + B1 u + B2 q)`` against
+    ``Mx x_k = const x_k + left (right x_k)``: it is formed as
+    ``a0 (B1 u + B2 q) + (a0 A - const) x_k - left (right x_k)``, where
+    ``a0 A - const`` is zero (QL2) or a few entries (the element
+    parameters' share in Kogan's and tangent hyperbolas' steps).
     """
     n, nw = model.n_states, model.n_parameters
+    x = ref.x
     base = ev.parts(0.0, 0.0, None)
     E = base.f.shape[0]
-    f0 = np.zeros_like(base.f)
-    h0 = np.zeros_like(base.h)
+    a0 = sum(term.weight for term in terms if term.derivative == 0)
+    f0 = base.f if a0 == 1.0 else a0 * base.f
+    h0 = base.h if a0 == 1.0 else a0 * base.h
+    F = np.zeros((E, 1 + nw, n))  # [g0; Mw^T]
+    MwT = F[:, 1:]
     const = np.zeros((n, n))
     lefts: list[np.ndarray] = []
     rights: list[np.ndarray] = []
-    Mw = np.zeros((E, n, nw))
     Hx = np.zeros((E, model.n_outputs, n))
     Hw = np.zeros((E, model.n_outputs, nw))
     for term in terms:
         a = term.weight
         if term.derivative == 0:
-            f0 += a * base.f
-            h0 += a * base.h
-        elif term.derivative == 1:
-            e = ev.parts(term.at, term.at, increment)
+            continue
+        if term.derivative == 1:
+            e = ev.parts(term.at, term.at, increment, values=False)
             qx = e.qz[:, :, :n]
             const += a * e.A
             lefts.append(a * e.B2)
             rights.append(qx)
-            Hx += a * (e.C1 + np.matmul(e.D12, qx))
+            Hx += a * (e.C1 + _left_product(e.D12, qx))
             e2 = e if term.parameter_state_at is None else \
-                ev.parts(term.parameter_state_at, term.at, increment)
+                ev.parts(term.parameter_state_at, term.at, increment, values=False)
             qw = e2.qz[:, :, n:]
-            Mw += a * (_pad_theta(e2.Mth, nw) + np.matmul(e2.B2, qw))
-            Hw += a * (_pad_theta(e2.Hth, nw) + np.matmul(e2.D12, qw))
+            _add_transposed(MwT, a, e2.Mth, e2.B2, qw)
+            Hw += a * (_pad_theta(e2.Hth, nw) + _left_product(e2.D12, qw))
         else:
-            x = ref.x if term.at == 0.0 else ref.x + term.at * increment.x
             w = ref.w if term.at == 0.0 else ref.w + term.at * increment.w
-            d = model.jacobian_derivative_parts(t, x, w, u, increment.x, increment.w)
+            xa = x if term.at == 0.0 else x + term.at * increment.x
+            dp = model.jacobian_derivative_parts(t, xa, w, u, increment.x, increment.w)
             c = 0.5 * a  # 1/j! with j = 2, one factor frozen at D (eq. 33)
-            qx, dqx = d.qz[:, :, :n], d.dqz[:, :, :n]
-            qw, dqw = d.qz[:, :, n:], d.dqz[:, :, n:]
-            const += c * d.dA
-            lefts += [c * d.dB2, c * d.B2]
+            qx, dqx = dp.qz[:, :, :n], dp.dqz[:, :, :n]
+            qw, dqw = dp.qz[:, :, n:], dp.dqz[:, :, n:]
+            const += c * dp.dA
+            lefts += [c * dp.dB2, c * dp.B2]
             rights += [qx, dqx]
-            Mw += c * (_pad_theta(d.dMth, nw) + np.matmul(d.dB2, qw) + np.matmul(d.B2, dqw))
-            Hx += c * (d.dC1 + np.matmul(d.dD12, qx) + np.matmul(d.D12, dqx))
-            Hw += c * (_pad_theta(d.dHth, nw) + np.matmul(d.dD12, qw) + np.matmul(d.D12, dqw))
+            _add_transposed(MwT, c, dp.dMth, dp.dB2, qw, dp.B2, dqw)
+            Hx += c * (dp.dC1 + _left_product(dp.dD12, qx) + _left_product(dp.D12, dqx))
+            Hw += c * (_pad_theta(dp.dHth, nw) + _left_product(dp.dD12, qw)
+                       + _left_product(dp.D12, dqw))
     left = np.concatenate(lefts, axis=1) if lefts else np.zeros((n, 0))
     right = np.concatenate(rights, axis=1) if rights else np.zeros((E, 0, n))
-    return LinearModel(f0, LowRankJacobian(const, left, right), Mw, h0, Hx, Hw)
+    g0 = F[:, 0]
+    g0[:] = base.f_in if a0 == 1.0 else a0 * base.f_in
+    g0 += _low_rank_product(a0 * base.A - const, x)
+    if left.shape[1]:
+        g0 -= np.matmul(right, x[:, :, None])[:, :, 0] @ left.T
+    return LinearModel(f0, LowRankJacobian(const, left, right), MwT.transpose(0, 2, 1), h0, Hx,
+                       Hw, forcing=F)
+
+
+def _left_product(K: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    """``K @ Z[e]`` for every point: ``K`` (r, k), ``Z`` (E, k, m) to (E, r, m).
+
+    One BLAS product over all points (a broadcast ``matmul`` makes one call
+    per point).
+    """
+    return np.tensordot(Z, K, axes=(1, 1)).transpose(0, 2, 1)
+
+
+def _add_transposed(MwT: np.ndarray, a: float, Mth: np.ndarray, *pairs: np.ndarray) -> None:
+    """``MwT += a ([Mth, 0] + sum K Z)^T`` for the pairs ``(K (n, k), Z (E, k, nw))``.
+
+    ``MwT`` is (E, nw, n); ``Mth`` (E, n, d) a view of its (E, d, n) transpose.
+    """
+    d = Mth.shape[2]
+    part = np.zeros_like(MwT)
+    part[:, :d] = Mth.transpose(0, 2, 1)
+    for K, Z in zip(pairs[::2], pairs[1::2], strict=True):
+        part += np.tensordot(Z, K, axes=(1, 1))  # (E, nw, n)
+    if a != 1.0:
+        part *= a
+    MwT += part
+
+
+def _pad_theta(Kth: np.ndarray, nw: int) -> np.ndarray:
+    """``[Kth, 0]``: the theta columns, zero for the nonlinearity's parameters."""
+    out = np.zeros((*Kth.shape[:2], nw))
+    out[:, :, : Kth.shape[2]] = Kth
+    return out

@@ -42,7 +42,7 @@ from ..numerics.grid import EvaluationPoints, Grid, hermite_midpoints
 from ..numerics.rk4 import kernels, rk4_fixed
 from .linearize import LinearModel, LowRankJacobian
 
-__all__ = ["Propagation", "propagate"]
+__all__ = ["Propagation", "forcing", "propagate"]
 
 #: Steps whose derivatives at the step ends the numpy loop forms at once (an
 #: (n, n) matrix per step for a dense ``Mx``: a few MB for n = 38).
@@ -94,39 +94,61 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
     Propagation
     """
     Mx = lin.Mx
-    _E, n = lin.f0.shape
+    n = lin.f0.shape[1]
     w_columns = np.asarray(w_columns, dtype=np.int64)
     x_columns = np.asarray(x_columns, dtype=np.int64)
     cw, cx = w_columns.size, x_columns.size
     c = 1 + cw + cx
-    # Forcing of the columns: the particular solution obeys
-    # Y_p' = Mx Y_p + (phi(z_k) - Mx x_k); a parameter column Y_l' = Mx Y_l + Mw e_l.
-    if isinstance(Mx, LowRankJacobian):
-        g0 = lin.f0 - Mx.matvec(x_ref)
-    else:
-        g0 = lin.f0 - np.einsum("eij,ej->ei", Mx, x_ref)
-    Y0 = np.zeros((n, c))
-    Y0[:, 0] = x0_ref
-    Y0[x_columns, 1 + cw + np.arange(cx)] = 1.0
-    # The forced columns [G, 0]: the particular solution's and the parameters'.
-    G = np.ascontiguousarray(np.concatenate([g0[:, :, None], lin.Mw[:, :, w_columns]], axis=2))
+    # The columns are held as rows, Y^T (c, n): the compiled loop's layout,
+    # in which each column is contiguous; `Propagation` shows them as (n, c).
+    Y0 = np.zeros((c, n))
+    Y0[0] = x0_ref
+    Y0[1 + cw + np.arange(cx), x_columns] = 1.0
+    G = forcing(lin, x_ref, w_columns)
     S = grid.n_steps
-    nodes = np.empty((S + 1, n, c))
-    mids = np.empty((S, n, c))
+    nodes = np.empty((S + 1, c, n))
+    mids = np.empty((S, c, n))
     h = grid.h
     start, mid, end = (np.asarray(a, dtype=np.int64) for a in (ev.start, ev.mid, ev.end))
     compiled = kernels() if compiled_enabled() else None
     if compiled is not None:
         if isinstance(Mx, LowRankJacobian):
             dense = np.zeros((0, n, n))
-            M0, U, V = (np.ascontiguousarray(a) for a in (Mx.const, Mx.left, Mx.right))
+            MU = np.concatenate([Mx.const, Mx.left], axis=1).T.copy()
+            V = np.ascontiguousarray(Mx.right)
         else:
-            dense = np.ascontiguousarray(Mx)
-            M0, U, V = np.zeros((n, n)), np.zeros((n, 0)), np.zeros((0, 0, n))
-        compiled["rk4_linear_kernel"](dense, M0, U, V, G, Y0, start, mid, end, h, nodes, mids)
+            dense = np.ascontiguousarray(np.asarray(Mx).transpose(0, 2, 1))
+            MU, V = np.zeros((n, n)), np.zeros((0, 0, n))
+        compiled["rk4_linear_kernel"](dense, MU, V, G, Y0, start, mid, end, h, nodes, mids)
     else:
-        _propagate_numpy(Mx, G, Y0, start, mid, end, h, nodes, mids)
-    return Propagation(nodes, mids)
+        _propagate_numpy(Mx, G, Y0.T, start, mid, end, h, nodes.transpose(0, 2, 1),
+                         mids.transpose(0, 2, 1))
+    return Propagation(nodes.transpose(0, 2, 1), mids.transpose(0, 2, 1))
+
+
+def forcing(lin: LinearModel, x_ref: np.ndarray, w_columns: np.ndarray) -> np.ndarray:
+    """The forcing of the forced columns, transposed: ``G`` (E, 1 + cw, n).
+
+    The particular solution obeys ``Y_p' = Mx Y_p + (phi(z_k) - Mx x_k)``, a
+    parameter column ``Y_l' = Mx Y_l + Mw e_l`` (eq. 29 in increments).
+    ``G[e, k]`` is the forcing of column ``k`` at point ``e``: the layout in
+    which the linearisation builds ``Mw`` (:func:`~.linearize.linearize`),
+    so that each row is one contiguous copy.
+    """
+    Mx = lin.Mx
+    E, n = lin.f0.shape
+    if lin.forcing is not None:
+        nw = lin.forcing.shape[1] - 1
+        if np.array_equal(w_columns, np.arange(nw)):
+            return lin.forcing
+        return lin.forcing[:, np.concatenate([[0], 1 + w_columns])]
+    G = np.empty((E, 1 + w_columns.size, n))
+    if isinstance(Mx, LowRankJacobian):
+        G[:, 0] = lin.f0 - Mx.matvec(x_ref)
+    else:
+        G[:, 0] = lin.f0 - np.einsum("eij,ej->ei", Mx, x_ref)
+    G[:, 1:] = lin.Mw.transpose(0, 2, 1)[:, w_columns]
+    return G
 
 
 def _propagate_numpy(Mx: np.ndarray | LowRankJacobian, G: np.ndarray, Y0: np.ndarray,
@@ -134,11 +156,12 @@ def _propagate_numpy(Mx: np.ndarray | LowRankJacobian, G: np.ndarray, Y0: np.nda
                      nodes: np.ndarray, mids: np.ndarray) -> None:
     """RK4 for ``Y' = M(t) Y + [G(t), 0]`` as a Python loop, into ``nodes`` and ``mids``.
 
-    A chunk of steps at a time: the dense matrices and the forcing at the
-    chunk's start, mid and end points are gathered at once (a numpy call per
-    stage costs more), into ``Mc``, ``Gc`` indexed by the chunk's own points.
+    ``G`` is transposed, (E, cg, n). A chunk of steps at a time: the dense
+    matrices and the forcing at the chunk's start, mid and end points are
+    gathered at once (a numpy call per stage costs more), into ``Mc``, ``Gc``
+    indexed by the chunk's own points.
     """
-    cg = G.shape[2]
+    cg = G.shape[1]
     S = h.size
     Y = Y0.copy()
     nodes[0] = Y
@@ -146,7 +169,7 @@ def _propagate_numpy(Mx: np.ndarray | LowRankJacobian, G: np.ndarray, Y0: np.nda
         j1 = min(j0 + _CHUNK, S)
         k = j1 - j0
         points = np.concatenate([start[j0:j1], mid[j0:j1], end[j0:j1]])
-        Mc, Gc = Mx[points], G[points]
+        Mc, Gc = Mx[points], G[points].transpose(0, 2, 1)
 
         def stage(e: int, Yc: np.ndarray, Mc: np.ndarray = Mc, Gc: np.ndarray = Gc
                   ) -> np.ndarray:

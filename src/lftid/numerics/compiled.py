@@ -65,8 +65,9 @@ def use_compiled(enabled: bool) -> Iterator[None]:
         _compiled["on"] = before
 
 
-def compile_kernels(namespace: dict, helpers: tuple[str, ...],
-                    kernels: tuple[str, ...]) -> dict[str, Callable] | None:
+def compile_kernels(namespace: dict, helpers: tuple[str, ...], kernels: tuple[str, ...],
+                    fastmath: dict[str, set[str]] | None = None
+                    ) -> dict[str, Callable] | None:
     """njit-compile functions of a module on first use; None where numba cannot load.
 
     The ``helpers`` are compiled first and rebound in ``namespace`` (the
@@ -75,7 +76,8 @@ def compile_kernels(namespace: dict, helpers: tuple[str, ...],
     ``py_func``). Returns the compiled kernels by name. numba's on-disk
     cache keeps the compilation across processes. A numba that is installed
     but does not import (say, too old for this numpy) turns the compiled
-    loops off with a warning.
+    loops off with a warning. ``fastmath`` gives numba's fastmath flags of
+    the helpers that may reassociate (by name; none otherwise).
     """
     global _NUMBA_FOUND
     try:
@@ -86,8 +88,10 @@ def compile_kernels(namespace: dict, helpers: tuple[str, ...],
         warnings.warn(f"numba is installed but does not load ({exc}); lftid runs its numpy "
                       "loops instead.", stacklevel=3)
         return None
+    flags = fastmath or {}
     for name in helpers:
         fn = namespace[name]
         if not isinstance(fn, numba.core.registry.CPUDispatcher):
-            namespace[name] = numba.njit(cache=True, nogil=True)(fn)
+            namespace[name] = numba.njit(cache=True, nogil=True,
+                                         fastmath=flags.get(name, False))(fn)
     return {name: numba.njit(cache=True, nogil=True)(namespace[name]) for name in kernels}

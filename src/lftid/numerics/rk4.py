@@ -25,12 +25,13 @@ Two variants of the one scheme:
   on a handful of states);
 * two compiled loops (numba), for the right-hand sides worth compiling:
   :func:`rk4_lft_kernel`, an LFT with an explicit loop of built-in scalar
-  elements, and :func:`rk4_linear_kernel`, the linear time-varying system
-  ``Y' = M(t) Y + [G(t), 0]`` of the propagation with its Hermite midpoints.
-  A compiled loop cannot call a Python stage function, so each inlines its
-  own; they share the compiled stage updates :func:`_axpy` and
-  :func:`_update`. :func:`kernels` compiles them on first use, where
-  :func:`~lftid.numerics.compiled.compiled_enabled` says so.
+  elements (its stage updates :func:`_axpy` and :func:`_update`), and
+  :func:`~lftid.numerics.linear_rk4.rk4_linear_kernel`, the linear
+  time-varying system ``Y' = M(t) Y + [G(t), 0]`` of the propagation with
+  its Hermite midpoints, its stage work fused into one pass per stage
+  (:mod:`lftid.numerics.linear_rk4`). A compiled loop cannot call a Python
+  stage function, so each inlines its own. :func:`kernels` compiles them on
+  first use, where :func:`~lftid.numerics.compiled.compiled_enabled` says so.
 
 Both variants give the same numbers to round-off.
 """
@@ -46,14 +47,15 @@ import numpy as np
 
 from ..models import elements as _elements
 from ..models.elements import SCALAR_HELPERS, scalar_value
+from . import linear_rk4 as _linear
 from .compiled import compile_kernels
+from .linear_rk4 import FLUSH_BELOW, rk4_linear_kernel
 
-__all__ = ["ARRAYS", "FLOATS", "StateAlgebra", "kernels", "rk4_fixed", "rk4_lft_kernel",
-           "rk4_linear_kernel"]
+__all__ = ["ARRAYS", "FLOATS", "FLUSH_BELOW", "StateAlgebra", "kernels", "rk4_fixed",
+           "rk4_lft_kernel", "rk4_linear_kernel"]
 
-#: The compiled loop of the propagation sets entries below this to zero: far
-#: below any column's scale (round-off is 1e-16 of it), far above the subnormals.
-FLUSH_BELOW = 1e-250
+#: The compiled helpers of the propagation's fused loop, in the order they call each other.
+_LINEAR_HELPERS = ("_product", "_low", "_stage", "_stage3", "_update", "_end", "_argument")
 
 
 # -- the loop in Python -------------------------------------------------------------------
@@ -237,80 +239,6 @@ def rk4_lft_kernel(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndarray
     return -1
 
 
-def _lin_deriv(dense: np.ndarray, M0: np.ndarray, U: np.ndarray, V: np.ndarray,
-               G: np.ndarray, e: int, Y: np.ndarray, out: np.ndarray, low: np.ndarray) -> None:
-    """``out = M_e Y + [G_e, 0]`` with ``M_e`` dense or ``M0 + U V_e``."""
-    n, c = Y.shape
-    if dense.shape[0] > 0:
-        np.dot(dense[e], Y, out)
-    else:
-        np.dot(M0, Y, out)
-        R = U.shape[1]
-        if R > 0:
-            np.dot(V[e], Y, low)
-            for i in range(n):
-                for r in range(R):
-                    uir = U[i, r]
-                    if uir != 0.0:
-                        for k in range(c):
-                            out[i, k] += uir * low[r, k]
-    for i in range(n):
-        for k in range(G.shape[2]):
-            out[i, k] += G[e, i, k]
-
-
-def rk4_linear_kernel(dense: np.ndarray, M0: np.ndarray, U: np.ndarray, V: np.ndarray,
-                      G: np.ndarray, Y0: np.ndarray, start: np.ndarray, mid: np.ndarray,
-                      end: np.ndarray, h: np.ndarray, nodes: np.ndarray,
-                      mids: np.ndarray) -> None:
-    """RK4 for ``Y' = M(t) Y + [G(t), 0]``, nodes and Hermite midpoints in one pass (compiled).
-
-    ``M_e`` is ``dense[e]`` (E, n, n), or ``M0 + U V[e]`` where ``dense`` is
-    empty; ``G`` (E, n, cg) forces the first ``cg`` columns of ``Y`` (n, c).
-    The midpoints are the cubic Hermite dense output
-    (:func:`~lftid.numerics.grid.hermite_midpoints`). The derivative at a
-    step's end is the next step's first stage when the input is continuous
-    there (``end[j] == start[j + 1]``), so it is computed once for both.
-    Entries below :data:`FLUSH_BELOW` are set to zero.
-    """
-    S = h.shape[0]
-    n, c = Y0.shape
-    R = U.shape[1]
-    Y = Y0.copy()
-    Yn = np.empty((n, c))
-    tmp = np.empty((n, c))
-    k1 = np.empty((n, c))
-    k2 = np.empty((n, c))
-    k3 = np.empty((n, c))
-    k4 = np.empty((n, c))
-    dend = np.empty((n, c))
-    low = np.empty((R, c))
-    nodes[0] = Y
-    _lin_deriv(dense, M0, U, V, G, start[0], Y, k1, low)
-    for j in range(S):
-        hj = h[j]
-        a = 0.5 * hj
-        _axpy(Y, a, k1, tmp)
-        _lin_deriv(dense, M0, U, V, G, mid[j], tmp, k2, low)
-        _axpy(Y, a, k2, tmp)
-        _lin_deriv(dense, M0, U, V, G, mid[j], tmp, k3, low)
-        _axpy(Y, hj, k3, tmp)
-        _lin_deriv(dense, M0, U, V, G, end[j], tmp, k4, low)
-        _update(Y, hj / 6.0, k1, k2, k3, k4, Yn, FLUSH_BELOW)
-        nodes[j + 1] = Yn
-        _lin_deriv(dense, M0, U, V, G, end[j], Yn, dend, low)
-        hb = hj / 8.0
-        for i in range(n):
-            for k in range(c):
-                mids[j, i, k] = 0.5 * (Y[i, k] + Yn[i, k]) + hb * (k1[i, k] - dend[i, k])
-        if j + 1 < S:
-            if end[j] == start[j + 1]:
-                k1[:, :] = dend
-            else:
-                _lin_deriv(dense, M0, U, V, G, start[j + 1], Yn, k1, low)
-        Y[:, :] = Yn
-
-
 _COMPILED: dict[str, Callable] = {}
 
 
@@ -325,9 +253,12 @@ def kernels() -> dict[str, Callable] | None:
         if compile_kernels(vars(_elements), SCALAR_HELPERS, ()) is None:
             return None
         scalar_value = _elements.scalar_value  # the compiled dispatcher
-        compiled = compile_kernels(globals(), ("_axpy", "_update", "_lft_stage", "_lin_deriv"),
-                                   ("rk4_lft_kernel", "rk4_linear_kernel"))
-        if compiled is None:
+        compiled = compile_kernels(globals(), ("_axpy", "_update", "_lft_stage"),
+                                   ("rk4_lft_kernel",))
+        linear = compile_kernels(vars(_linear), _LINEAR_HELPERS, ("rk4_linear_kernel",),
+                                 fastmath=_linear.FASTMATH)
+        if compiled is None or linear is None:
             return None
         _COMPILED.update(compiled)
+        _COMPILED.update(linear)
     return _COMPILED
