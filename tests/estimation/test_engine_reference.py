@@ -14,6 +14,14 @@ order (``k1 + 2 (k2 + k3) + k4``; checked on its own to 1e-10 against the
 simulations and steps of the code before, ``tests/test_frozen_numbers.py``):
 round-off is amplified in diverging runs and is the whole cost of an exact
 fit, so the two changes are checked each against the code before them.
+The same holds for the speed work of issue 17 (the sparse LFT coefficients,
+the fused linear RK4 kernel), checked to 1e-10 against the code before it
+by ``tests/estimation/test_fast_step_iterates.py``: it reproduces every
+record but eight of ``cubic_far``, whose third step has a numerically
+singular ``V`` (the weakest direction of the message, and the 1e-15
+differences of the second iterate amplified 1e8 in ``segments``, are
+round-off). The code before it failed the same eight on its numpy path;
+they were recorded again from the compiled path, the default.
 """
 
 from __future__ import annotations
