@@ -17,8 +17,17 @@ with three implementations: the original code (``_reference.py``: dense
 (E, n, n) Jacobians, per-step Python loops), the package's numpy loops and
 the package's compiled loops (numba). Peak memory is what tracemalloc sees
 during the call (numpy's arrays included). Ratios are against the original
-code measured in the same run. Usage: ``python benchmarks/bench_step.py
-[--quick]``.
+code measured in the same run.
+
+Then the step against its hardware floor (issue 17): the chain of the
+(n, n) @ (n, c) products of the RK4 grid (four per step: k2, k3, k4 and
+the derivative at the step's end, the next step's k1), run as a numba
+loop of ``np.dot`` in the same process, timed alternately with the
+compiled step, the minimum of each over the repeats. ``--before SRC``
+times the same in a second process on the package at ``SRC`` (a checkout's
+``src`` of the code before); without it the numbers the issue recorded
+before the speed work are printed, marked as such.
+Usage: ``python benchmarks/bench_step.py [--quick] [--before SRC]``.
 """
 
 from __future__ import annotations
@@ -32,6 +41,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import gc
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -160,12 +171,115 @@ def bench_estimation(case: Case) -> list[list[object]]:
     return rows
 
 
+#: Issue 17's record of the step before its speed work (generic UAV, 101 samples,
+#: another machine): step [ms], floor [ms].
+ISSUE_BEFORE = {"samples": 101, "step": "4.3-4.6", "floor": 0.72, "ratio": 6.0}
+
+
+def _floor_chain():
+    """The floor's loop, compiled: ``reps`` products ``M @ Y``, each on the last's result."""
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def chain(M: np.ndarray, Y: np.ndarray, reps: int) -> None:
+        a, b = Y.copy(), np.empty_like(Y)
+        for _ in range(reps // 2):
+            np.dot(M, a, b)
+            np.dot(M, b, a)
+
+    return chain
+
+
+def floor_and_step(b: StepBench, repeat: int) -> tuple[float, float]:
+    """``(floor, step)`` [s], the minimum of ``repeat`` alternate calls of each.
+
+    The floor multiplies an orthogonal (n, n) matrix (the columns keep their
+    scale: no overflow, no subnormals) into (n, c), 4 S times (S RK4 steps).
+    """
+    n = b.case.model.n_states
+    c = 1 + b.w_free.size + b.x_free.size
+    M = np.linalg.qr(np.random.default_rng(0).standard_normal((n, n)))[0].copy()
+    Y = np.random.default_rng(1).standard_normal((n, c))
+    chain, reps = _floor_chain(), 4 * b.grid.n_steps
+    best_f = best_s = np.inf
+    with use_compiled(True):
+        chain(M, Y, reps)
+        b.step(True)
+        for _ in range(repeat):
+            best_f = min(best_f, best_time(lambda: chain(M, Y, reps), repeat=1))
+            best_s = min(best_s, best_time(lambda: b.step(True), repeat=1))
+    return best_f, best_s
+
+
+def _floor_cases(quick: bool) -> list[tuple[Case, int]]:
+    long_n = 2000 if quick else 20000
+    return [(uav_case(101), 200), (uav_case(long_n, n_free_x0=7), 5)]
+
+
+def floor_rows(quick: bool) -> list[dict[str, object]]:
+    """Floor and step of the generic UAV at 101 and 20 000 samples (2 000 with ``quick``)."""
+    rows = []
+    for case, repeat in _floor_cases(quick):
+        b = StepBench(case)
+        f, t = floor_and_step(b, repeat)
+        rows.append({"samples": case.record.n_samples, "n": case.model.n_states,
+                     "c": 1 + b.w_free.size + b.x_free.size, "steps": b.grid.n_steps,
+                     "floor": f, "step": t, "repeat": repeat})
+    return rows
+
+
+def _before_rows(src: str, quick: bool) -> list[dict[str, object]]:
+    """:func:`floor_rows` in a second process, on the package at ``src``."""
+    env = {**os.environ, "PYTHONPATH": src}
+    cmd = [sys.executable, __file__, "--floor-json", *(["--quick"] if quick else [])]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def bench_floor(quick: bool, before: str | None) -> None:
+    if not compiled_available():
+        say("\nstep / floor: the floor is a numba loop; numba is not installed.")
+        return
+    rows = floor_rows(quick)
+    prev = {r["samples"]: r for r in _before_rows(before, quick)} if before else {}
+    say("\nOne QL2 step against its floor (the chain of (n, n) @ (n, c) products of the RK4 "
+        "grid, numba np.dot, same process), minimum over alternate repeats:\n")
+    out = []
+    for r in rows:
+        p = prev.get(r["samples"])
+        out.append([r["samples"], r["n"], r["c"], r["steps"], r["repeat"], r["floor"] * 1e3,
+                    r["step"] * 1e3, r["step"] / r["floor"],
+                    "-" if p is None else p["step"] * 1e3,
+                    "-" if p is None else p["floor"] * 1e3,
+                    "-" if p is None else p["step"] / p["floor"]])
+    say(table(out, ["samples", "n", "c", "RK4 steps", "repeats", "floor [ms]", "step [ms]",
+                    "step/floor", "before [ms]", "its floor [ms]", "before/floor"]))
+    if before:
+        say(f"(before: the package at {before}, its floor measured in its own process)")
+    else:
+        say(f"(before: not run here; issue 17 recorded, at {ISSUE_BEFORE['samples']} samples "
+            f"on another machine, a step of {ISSUE_BEFORE['step']} ms against a floor of "
+            f"{ISSUE_BEFORE['floor']} ms, step/floor = {ISSUE_BEFORE['ratio']}; "
+            "--before SRC measures it in this run)")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 000 samples for the long record")
+    ap.add_argument("--before", metavar="SRC", help="the package before (a checkout's src), "
+                    "timed against its floor in a second process")
+    ap.add_argument("--floor-json", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--floor-only", action="store_true",
+                    help="only the step against its floor")
     args = ap.parse_args(argv)
+    if args.floor_json:  # the second process of --before
+        print(json.dumps(floor_rows(args.quick)))
+        return
     say(f"bench_step: numba {'on' if compiled_available() else 'not installed'}; "
         f"{machine_note()}")
+    bench_floor(args.quick, args.before)
+    if args.floor_only:
+        return
     short = uav_case(101)
     long_n = 2000 if args.quick else 20000
     t0 = time.perf_counter()
