@@ -14,7 +14,7 @@ order (``k1 + 2 (k2 + k3) + k4``; checked on its own to 1e-10 against the
 simulations and steps of the code before, ``tests/test_frozen_numbers.py``):
 round-off is amplified in diverging runs and is the whole cost of an exact
 fit, so the two changes are checked each against the code before them.
-The same holds for the speed work of issue 17 (the sparse LFT coefficients,
+The same holds for the speed work on the step (the sparse LFT coefficients,
 the fused linear RK4 kernel), checked to 1e-10 against the code before it
 by ``tests/estimation/test_fast_step_iterates.py``: it reproduces every
 record but eight of ``cubic_far``, whose third step has a numerically
