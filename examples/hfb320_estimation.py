@@ -4,9 +4,10 @@ Estimates the eleven aerodynamic parameters of the HFB-320 longitudinal model
 (Jategaonkar, Flight Vehicle System Identification, 2nd ed., test case 4)
 from the real flight record in ``../shared/data/flight/hfb320/``, with each
 method, maximum-likelihood weighting (R re-estimated at every iteration)
-and Cramer-Rao bounds. Prints the estimates, standard errors, correlations
-above 0.9, det(R) and the steps; saves a plot of measured against model
-outputs.
+and Cramer-Rao bounds, started from the equation-error (regression)
+estimate on the measured states, which needs no guess. Prints the start,
+the estimates, standard errors, correlations above 0.9, det(R) and the
+steps; saves a plot of measured against model outputs.
 
 Run from the repository root::
 
@@ -24,12 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import lftid
-from lftid.cases.hfb320 import (
-    HFB320_START,
-    HFB320_X0,
-    hfb320_model,
-    load_hfb320,
-)
+from lftid.cases.hfb320 import HFB320_X0, hfb320_model, load_hfb320
 
 METHODS = ("ql2", "tangent-hyperbolas", "kogan")
 
@@ -39,15 +35,16 @@ def main(out: Path) -> None:
     record = lftid.Record(data["t"], data["u"], data["y"], inputs=data["input_names"],
                           outputs=data["output_names"], name="HFB-320 3211+pulse")
     model = hfb320_model()
-    results = {m: lftid.estimate(model, record, HFB320_START, x0=HFB320_X0, method=m,
+    start = lftid.equation_error(model, record).params
+    results = {m: lftid.estimate(model, record, start, x0=HFB320_X0, method=m,
                                  weights="ml", refine=2) for m in METHODS}
     print("HFB-320 longitudinal, 601 samples, 11 parameters, x0 fixed, ML weighting")
-    head = f"{'parameter':<8}{'start':>11}" + "".join(f"{m:>24}" for m in METHODS)
+    head = f"{'parameter':<8}{'eq. error':>11}" + "".join(f"{m:>24}" for m in METHODS)
     print(head)
     for k in model.parameter_names:
         cells = "".join(f"{results[m].params[k]:>12.5g} ±{results[m].standard_errors[k]:<9.2g}"
                         for m in METHODS)
-        print(f"{k:<8}{HFB320_START[k]:>11.4g}{cells}")
+        print(f"{k:<8}{start[k]:>11.4g}{cells}")
     print(f"{'steps':<19}" + "".join(f"{results[m].n_steps:>24d}" for m in METHODS))
     print(f"{'det(R)':<19}" + "".join(f"{results[m].det_r:>24.5g}" for m in METHODS))
     best = results["kogan"]

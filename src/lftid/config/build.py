@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from ..cases.registry import CASES
+from ..estimation.equation_error import equation_error
+from ..estimation.estimate import EQUATION_ERROR
 from ..models.base import Model
 from ..record import Record
 from .errors import ConfigError
@@ -46,8 +48,13 @@ def build(cfg: Mapping[str, Any], need_outputs: bool = True) -> Experiment:
     model = _model_cached(_cache_key(mspec))
     case = CASES.get(mspec.get("benchmark", "")) if mspec["kind"] == "benchmark" else None
     g_def, x_def = case.defaults(mspec["options"]) if case else ({}, {})
+    from_ee = cfg["estimate"].get("guess") == EQUATION_ERROR
+    if from_ee:
+        # no guesses until the records are built (below)
+        g_def = {}
+        cfg["estimate"]["guess"] = {}
     est = _complete_estimate(cfg["estimate"], model, g_def, x_def, len(cfg["record"]),
-                             need_outputs)
+                             need_outputs and not from_ee)
     sim = _complete_simulate(cfg["simulate"], model, est, len(cfg["record"]))
     records = [_complete_record(rspec, f"record[{i}]", model, mspec, est, i, need_outputs)
                for i, rspec in enumerate(cfg["record"])]
@@ -57,6 +64,14 @@ def build(cfg: Mapping[str, Any], need_outputs: bool = True) -> Experiment:
                 raise ConfigError(f"record[{i}]", "has no measured outputs; map them with "
                                                   "`outputs`, or simulate them with "
                                                   "[record.simulate].")
+        if from_ee:
+            # the regression needs the records, so it runs once they are built; the
+            # saved configuration then holds the numbers it gave
+            try:
+                start = equation_error(model, records)
+            except ValueError as exc:
+                raise ConfigError("estimate.guess", f"\"{EQUATION_ERROR}\": {exc}") from None
+            est["guess"] = start.params
         _check_estimable(est, model)
     kwargs = {k: v for k, v in est.items() if k != "weights"}
     kwargs["bounds"] = {k: tuple(v) for k, v in est.get("bounds", {}).items()} or None

@@ -21,6 +21,7 @@ from pydantic import create_model as _create_model
 
 from ..cases.registry import CASES
 from ..estimation.covariance import COLOURED_CONVENTIONS
+from ..estimation.estimate import EQUATION_ERROR
 from ..estimation.options import DEFAULTS
 from ..io.data import FORMATS, DataError, format_of
 from ..names import suggest
@@ -48,6 +49,7 @@ from .fields import (
     check_expression,
     fail,
     path,
+    table,
     within,
 )
 from .values import (
@@ -406,6 +408,18 @@ def _coloured(v: Any) -> bool | str:
                f"{v!r}{suggest(str(v), COLOURED_CONVENTIONS)}.")
 
 
+def _guess(v: Any) -> dict[str, float] | str:
+    if isinstance(v, str):
+        if v != EQUATION_ERROR:
+            raise fail(f"must be a table of guesses or {EQUATION_ERROR!r}, got {v!r}.")
+        return v
+    return {k: as_float(x) for k, x in table(v).items()}
+
+
+#: ``guess``: a table of numbers, or "equation-error" (every guess from the regression).
+Guess = Annotated[dict[str, float] | str, PlainValidator(_guess)]
+
+
 #: ``coloured_residuals``: true (the textbook convention), false, or a convention's name.
 Coloured = Annotated[bool | str, PlainValidator(_coloured)]
 
@@ -414,7 +428,7 @@ class EstimateBase(Table):
     """``[estimate]``: the arguments of :func:`lftid.estimate` (defaults: ``DEFAULTS``)."""
 
     method: Method = DEFAULTS.method
-    guess: NumberMap | None = None
+    guess: Guess | None = None
     free: Free | None = None
     x0: X0 | None = None
     estimate_x0: EstimateX0 = DEFAULTS.estimate_x0

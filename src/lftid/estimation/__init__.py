@@ -1,5 +1,6 @@
 """Estimation by quasi-linearization: procedures, linearization, propagation, the engine."""
 
+from .equation_error import EquationErrorResult, equation_error
 from .estimate import estimate
 from .lstsq import SingularInformationError, rcond
 from .procedures import (
@@ -25,12 +26,14 @@ __all__ = [
     "TRAPEZOIDAL",
     "Attempt",
     "Auto",
+    "EquationErrorResult",
     "Estimate",
     "Flag",
     "Procedure",
     "SingularInformationError",
     "StepRecord",
     "Term",
+    "equation_error",
     "estimate",
     "get_procedure",
     "rcond",

@@ -13,9 +13,12 @@ from ..numerics.threads import one_blas_thread
 from ..record import Record
 from .aids import Bounds, first_segment_states, step_aids, with_continuation, with_segments
 from .engine import Problem, RecordProblem, run, simulated_cost
+from .equation_error import equation_error
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .options import DEFAULTS, EstimateOptions
 from .procedures import Procedure, get_procedure
+from .records import as_records as _as_records
+from .records import outputs_for as _outputs_for
 from .result import Estimate, StepRecord
 from .strategy import Auto, run_auto
 
@@ -24,7 +27,11 @@ __all__ = ["estimate", "estimate_with"]
 ParamsLike = Mapping[str, float] | Sequence[float] | np.ndarray
 
 
-def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike, *,
+#: The ``guess`` that asks for the equation-error start.
+EQUATION_ERROR = "equation-error"
+
+
+def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike | str, *,
              free: Sequence[str] | None = None,
              x0: ParamsLike | Sequence[ParamsLike] | None = None,
              estimate_x0: str | Sequence[str] | Sequence[Sequence[str]] = DEFAULTS.estimate_x0,
@@ -53,8 +60,12 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
     records : Record or sequence of Record
         Measured maneuvers; parameters are shared, initial states are per
         record. Sample times need not be uniform.
-    guess : mapping or array_like, shape (nw,)
+    guess : mapping or array_like, shape (nw,), or "equation-error"
         Initial guesses of all parameters (fixed ones stay at these values).
+        ``"equation-error"``: every parameter from
+        :func:`~lftid.estimation.equation_error.equation_error` on these
+        records with its defaults (every state must be measured), a start
+        that needs no guess; the fixed ones stay at those values.
     free : sequence of str, optional
         The parameters to estimate (default: all).
     x0 : mapping, array_like or a sequence of them, optional
@@ -143,7 +154,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         return estimate_with(model, records, guess, opts)
 
 
-def estimate_with(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
+def estimate_with(model: Model, records: Record | Sequence[Record], guess: ParamsLike | str,
                   options: EstimateOptions) -> Estimate:
     """:func:`estimate` with its keywords gathered in an :class:`EstimateOptions`.
 
@@ -153,6 +164,12 @@ def estimate_with(model: Model, records: Record | Sequence[Record], guess: Param
     """
     def solve(recs: list[Record], g: object, x0: object, o: EstimateOptions) -> Estimate:
         return estimate_with(model, recs, g, replace(o, x0=x0))
+
+    if isinstance(guess, str):
+        if guess != EQUATION_ERROR:
+            raise ValueError(f"`guess` must be a mapping, an array or {EQUATION_ERROR!r}; got "
+                             f"{guess!r}.")
+        guess = equation_error(model, records).params
 
     if options.strategy is not None:
         return _estimate_auto(model, records, guess, options, options.strategy)
@@ -253,36 +270,6 @@ def _recorded_options(model: Model, opts: EstimateOptions, procedure: Procedure,
                 levenberg_marquardt=repr(opts.levenberg_marquardt)
                 if opts.levenberg_marquardt else None, start=repr(opts.start),
                 aids=opts.aids if isinstance(opts.aids, str) else repr(opts.aids))
-
-
-def _as_records(records: Record | Sequence[Record]) -> list[Record]:
-    if isinstance(records, Record):
-        return [records]
-    recs = list(records)
-    if not recs:
-        raise ValueError("`records` is empty.")
-    for i, r in enumerate(recs):
-        if not isinstance(r, Record):
-            raise TypeError(f"`records[{i}]` must be a Record, got {type(r).__name__}.")
-    return recs
-
-
-def _outputs_for(model: Model, rec: Record, r: int) -> tuple[np.ndarray, np.ndarray]:
-    if rec.y is None:
-        raise ValueError(f"record {r} ({rec.name!r}) has no measured outputs `y`.")
-    if rec.n_inputs != model.n_inputs:
-        raise ValueError(f"record {r} ({rec.name!r}) has {rec.n_inputs} inputs "
-                         f"{list(rec.input_names)}; the model has {model.n_inputs} "
-                         f"{list(model.input_names)}.")
-    if rec.n_outputs != model.n_outputs:
-        raise ValueError(f"record {r} ({rec.name!r}) has {rec.n_outputs} outputs "
-                         f"{list(rec.output_names)}; the model has {model.n_outputs} "
-                         f"{list(model.output_names)}.")
-    order = np.arange(model.n_outputs)
-    if set(rec.output_names) == set(model.output_names):
-        order = np.array([rec.output_names.index(nm) for nm in model.output_names])
-    y = np.where(rec.mask, rec.y, 0.0)[:, order]
-    return y, rec.mask[:, order]
 
 
 def _initial_states(model: Model, x0: object, n_rec: int) -> list[np.ndarray]:
