@@ -276,7 +276,9 @@ def _iterate(state: IterationState) -> tuple[IterationState, _Candidate | None,
                 increments = [Trajectory(xn - ref.x, w_new - ref.w)
                               for xn, ref in zip(new_x, refs, strict=True)]
     except (SingularInformationError, FloatingPointError, IllPosedLoopError) as exc:
-        return state, None, exc
+        # Without its traceback: the frames would keep this step's propagated
+        # columns, the largest arrays of a run, alive through the re-simulation.
+        return state, None, exc.with_traceback(None)
     return state, _Candidate(w_new, new_x0, new_x, stage_ws, sol.cost / problem.n_samples), None
 
 
