@@ -3,19 +3,24 @@ conftest by name, so nothing here is imported).
 
 ``cubic_toml`` is the one copy of the small cubic-damper experiment that the
 command line, result-folder, report and sweep tests configure; ``quick_demo``
-the one run of ``lftid demo --quick`` that the study's and its page's tests read.
+the one run of ``lftid demo --quick`` that the study's and its page's tests read;
+``held_elsewhere`` a second process holding a folder's lock (:mod:`lftid.io.lock`).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+import subprocess
+import sys
+import textwrap
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner, Result
 from hypothesis import settings
 
+import lftid
 from lftid.cli import cli
 
 # On CI the property tests draw the same examples every run, so that a
@@ -52,6 +57,41 @@ def cubic_toml() -> Callable[..., str]:
             n_samples=n_samples, max_steps=max_steps,
             estimate_x0='estimate_x0 = "all"\n' if estimate_x0 else "")
     return make
+
+
+_HOLDER = textwrap.dedent("""
+    import sys, time
+    from lftid.io.lock import hold
+    with hold(sys.argv[1]):
+        print("held", flush=True)
+        time.sleep(120)
+""")
+
+
+@pytest.fixture
+def held_elsewhere() -> Iterator[Callable[[Path], subprocess.Popen]]:
+    """``held_elsewhere(folder)``: a second Python process holding ``folder``'s lock.
+
+    Returns once the lock is held; the process (its ``pid``; ``kill()`` it to
+    leave a stale lock file) is killed after the test. Its command line ends
+    in ``--tag``, for the messages that name it.
+    """
+    procs: list[subprocess.Popen] = []
+    src = str(Path(lftid.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+
+    def start(folder: Path) -> subprocess.Popen:
+        proc = subprocess.Popen([sys.executable, "-c", _HOLDER, str(folder), "--tag"],
+                                stdout=subprocess.PIPE, text=True, env=env)
+        procs.append(proc)
+        assert proc.stdout.readline().strip() == "held"
+        return proc
+
+    yield start
+    for proc in procs:
+        proc.kill()
+        proc.wait()
+        proc.stdout.close()
 
 
 @pytest.fixture(scope="session")

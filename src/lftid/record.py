@@ -8,10 +8,23 @@ import numpy as np
 
 from .names import check_names, shown
 
-__all__ = ["INTERPOLATIONS", "Record"]
+__all__ = ["INTERPOLATIONS", "LARGEST_SAMPLE", "Record", "too_large"]
 
 #: Rules for the input between samples.
 INTERPOLATIONS = ("linear", "zoh")
+
+#: The largest magnitude a sample of an input or output may have. The cost
+#: squares the residuals and the integration multiplies the inputs by the
+#: model's coefficients: past about 1e154 a square overflows, so a value
+#: beyond this (a 1e308 fill value, a unit slip) is refused where the data
+#: are read, not found later as "the trajectory diverged".
+LARGEST_SAMPLE = 1e150
+
+
+def too_large(values: np.ndarray) -> np.ndarray:
+    """Where the finite ``values`` exceed :data:`LARGEST_SAMPLE` in magnitude (a boolean mask)."""
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(values) & (np.abs(values) > LARGEST_SAMPLE)
 
 
 class Record:
@@ -85,34 +98,38 @@ class Record:
                     raise ValueError("`inputs` names channels but `u` is missing.")
             else:
                 u_arr = _as_channels(u, N, "u")
-            if not np.all(np.isfinite(u_arr)):
-                i, j = np.argwhere(~np.isfinite(u_arr))[0]
-                raise ValueError(f"`u` has a non-finite sample at index {i} (t = {t_arr[i]:g} s)"
-                                 f", channel {j}.")
             self.u = u_arr
-        self.u.setflags(write=False)
         self.input_names = check_names(inputs, self.u.shape[1], "u", "inputs")
+        if not np.all(np.isfinite(self.u)):
+            i, j = np.argwhere(~np.isfinite(self.u))[0]
+            raise ValueError(f"`u` has a non-finite sample at index {i} (t = {t_arr[i]:g} s)"
+                             f", channel {j} (input {self.input_names[j]!r}): "
+                             f"{shown(self.u[i, j])}.")
+        _check_magnitude(self.u, t_arr, "u", "input", self.input_names)
+        self.u.setflags(write=False)
         if y is None:
             self.y = None
             self.mask = None
             self.output_names = check_names(outputs, len(outputs or ()), "y", "outputs")
         else:
             y_arr = _as_channels(y, N, "y")
+            names = check_names(outputs, y_arr.shape[1], "y", "outputs")
             if np.any(np.isinf(y_arr)):
                 i, j = np.argwhere(np.isinf(y_arr))[0]
                 raise ValueError(f"`y` has an infinite sample at index {i} (t = {t_arr[i]:g} s),"
-                                 f" channel {j}.")
+                                 f" channel {j} (output {names[j]!r}): {shown(y_arr[i, j])}.")
             nan = np.isnan(y_arr)
             if np.any(nan) and missing == "error":
                 i, j = np.argwhere(nan)[0]
                 raise ValueError(f"`y` has a NaN sample at index {i} (t = {t_arr[i]:g} s), "
-                                 f"channel {j}; pass missing='drop' to leave such samples out "
-                                 "of the cost.")
+                                 f"channel {j} (output {names[j]!r}); pass missing='drop' to "
+                                 "leave such samples out of the cost.")
+            _check_magnitude(y_arr, t_arr, "y", "output", names)
             self.y = y_arr
             self.y.setflags(write=False)
             self.mask = ~nan
             self.mask.setflags(write=False)
-            self.output_names = check_names(outputs, y_arr.shape[1], "y", "outputs")
+            self.output_names = names
         self.units = dict(units or {})
         self.name = name or "record"
 
@@ -125,6 +142,12 @@ class Record:
                              f"{tq.shape[0]} times; expected ({tq.shape[0]}, m).")
         if not np.all(np.isfinite(val)):
             raise ValueError("the input function `u` returned non-finite values.")
+        big = too_large(val)
+        if np.any(big):
+            i, j = np.argwhere(big)[0]
+            raise ValueError(f"the input function `u` returned {shown(val[i, j])} at t = "
+                             f"{tq[i]:g} s, channel {j}: beyond {LARGEST_SAMPLE:g} in "
+                             "magnitude, which overflows the integration and the cost.")
         return val
 
     # -- properties -------------------------------------------------------------
@@ -190,6 +213,19 @@ class Record:
         return (f"Record(name={self.name!r}, samples={self.n_samples}, t=[{self.t[0]:g}, "
                 f"{self.t[-1]:g}] s, inputs={list(self.input_names)}, "
                 f"outputs={list(self.output_names)}, interpolation={self.interpolation!r})")
+
+
+def _check_magnitude(arr: np.ndarray, t: np.ndarray, name: str, kind: str,
+                     channels: Sequence[str]) -> None:
+    """Refuse a finite sample beyond :data:`LARGEST_SAMPLE`, naming where it is."""
+    big = too_large(arr)
+    if np.any(big):
+        i, j = np.argwhere(big)[0]
+        raise ValueError(f"`{name}` has an absurdly large sample {shown(arr[i, j])} at index {i} "
+                         f"(t = {t[i]:g} s), channel {j} ({kind} {channels[j]!r}): beyond "
+                         f"{LARGEST_SAMPLE:g} in magnitude it overflows the integration and "
+                         f"the cost; check the data there (a fill value, a unit) "
+                         f"({int(big.sum())} such sample(s) in all).")
 
 
 def _as_channels(value: object, N: int, name: str) -> np.ndarray:

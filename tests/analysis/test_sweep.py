@@ -23,6 +23,7 @@ from lftid.analysis.sweep import (
 )
 from lftid.cases.cubic_damper import CUBIC_DAMPER_X0, cubic_damper, cubic_damper_record
 from lftid.config import ConfigError, parse_config
+from lftid.io.lock import LockError
 
 SWEEP_GRID = """
 [sweep.grid]
@@ -175,6 +176,29 @@ def test_folder_guards(tmp_path, config_tasks):
         sweep(config_tasks, resume=True)
     with pytest.raises(SweepError, match="cannot reach the Dask scheduler"):
         sweep(config_tasks[:1], scheduler="tcp://127.0.0.1:9", timeout=0.5)
+
+
+def test_a_sweep_into_a_folder_another_process_holds_is_refused_before_any_run(
+        tmp_path, config_tasks, held_elsewhere):
+    out = tmp_path / "sweep"
+    proc = held_elsewhere(out)
+    with pytest.raises(LockError, match=rf"{out} is in use: its lock .* is held by pid "
+                                        rf"{proc.pid} on "):
+        sweep(config_tasks[:1], out=out, scheduler="serial")
+    assert not (out / "sweep.json").exists()
+    proc.kill()
+    proc.wait()
+    with pytest.warns(UserWarning, match=rf"lftid sweep: took over the stale lock .* of pid "
+                                         rf"{proc.pid} .*no longer running"):
+        res = sweep(config_tasks[:1], out=out, scheduler="serial")
+    assert res.ran == (0,)
+
+
+def test_a_memory_limit_leaves_a_sweep_s_fingerprints_alone(config_tasks, sweep_toml):
+    limited = tasks_from_config(parse_config(sweep_toml.replace(
+        "[estimate]\n", "[estimate]\nmemory_limit = \"8 GiB\"\n")))
+    assert limited[0].config["estimate"]["memory_limit"] == "8 GiB"
+    assert [t.fingerprint() for t in limited] == [t.fingerprint() for t in config_tasks]
 
 
 def test_bad_grid_value_names_the_run(sweep_toml):

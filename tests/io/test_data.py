@@ -284,3 +284,17 @@ def test_fuzz_npz_arrays(tmp_path, t, u, y, shape):
     except DataError:
         return
     assert rec.n_samples >= 2 and np.all(np.diff(rec.t) > 0)
+
+
+@pytest.mark.parametrize("column, text, what", [
+    ("u", "1e308", "input 'u' (channel 'u') has an absurdly large sample (1e+308)"),
+    ("y", "-1e300", "output 'y' (channel 'y') has an absurdly large sample (-1e+300)")])
+def test_an_absurdly_large_sample_names_file_channel_row_line_time_and_value(tmp_path, column,
+                                                                             text, what):
+    rows = {"u": f"1,{text},1", "y": f"1,1,{text}"}[column]
+    f = write(tmp_path / "big.csv", f"t,u,y\n0,1,1\n{rows}\n2,1,1\n")
+    with pytest.raises(DataError) as info:
+        load_record(f, inputs=["u"], outputs=["y"])
+    msg = str(info.value)
+    assert msg.startswith(f"{f}: {what} at row 1 (line 3), t = 1 s (1 in all): beyond 1e+150")
+    assert "check the file there (a fill value, a unit)" in msg

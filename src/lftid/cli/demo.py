@@ -8,6 +8,7 @@ import click
 
 from ..demo import run_cubic_demo, run_demo
 from ..io.folders import claim
+from ..io.lock import hold
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
@@ -66,11 +67,21 @@ def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: 
             "demo-complete" if complete else "demo")
     # each variant its own default folder: one never refuses to follow another
     folder = out or Path("out") / kind
-    io.cleared(folder, claim(folder, kind, force=force))
+    # locked before --force may clear it: another demo may be running there
+    with hold(folder) as lock:
+        io.locked(lock)
+        io.cleared(folder, claim(folder, kind, force=force))
+        return _run(io, folder, kind, out, workers, resume, progress, quiet or as_json)
+
+
+def _run(io: Output, folder: Path, kind: str, out: Path | None, workers: int | None,
+         resume: bool, progress: bool | None, quiet: bool) -> int:
+    """The demo of ``kind`` in its locked folder; the exit code."""
+    quick, complete, cubic = kind == "demo-quick", kind == "demo-complete", kind == "demo-cubic"
     # The demo prints its own tables; in --json and --quiet modes it must not.
     if cubic:
         with resumable("run it again (it takes seconds)"):
-            payload = run_cubic_demo(folder, quiet=quiet or as_json)
+            payload = run_cubic_demo(folder, quiet=quiet)
         converged = all(bool(v.get("converged")) for v in payload.values())
         io.say(f"\nresults: {folder / 'results.json'}; page: {folder / 'report.html'}")
         io.result({"command": "demo", "study": "cubic", "out": str(folder),
@@ -81,7 +92,7 @@ def demo(quick: bool, complete: bool, cubic: bool, workers: int | None, resume: 
                       *(["--complete"] if complete else []), "--resume",
                       *([f"--out {folder}"] if out is not None else [])])
     with resumable(f"the finished estimations are kept in {folder}; continue with `{again}`"):
-        res = run_demo(folder, quiet=quiet or as_json, quick=quick, workers=workers,
+        res = run_demo(folder, quiet=quiet, quick=quick, workers=workers,
                        resume=resume, progress=progress, complete=complete)
     truth = res["table4"]["truth_start"]
     converged = bool(truth) and all(v == "truth" for v in truth.values())

@@ -9,7 +9,7 @@ import click
 
 from ..io.folders import claim
 from ..io.results import save_estimate
-from .inputs import build, load, out_dir
+from .inputs import build, load, out_dir, with_memory_limit
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
@@ -18,6 +18,7 @@ from .output import (
     estimate_brief,
     force_option,
     guard,
+    memory_limit_option,
 )
 
 __all__ = ["estimate"]
@@ -29,11 +30,12 @@ Examples:
   lftid estimate examples/hfb320.toml --out out/hfb320 --json
   lftid estimate out/cubic/config.toml     # repeat a run exactly""")
 @click.argument("config")
+@memory_limit_option
 @force_option
 @common_options("out/<config>/estimate")
 @guard
-def estimate(config: str, force: bool, out: Path | None, as_json: bool, quiet: bool,
-             progress: bool | None) -> int:
+def estimate(config: str, memory_limit: str | None, force: bool, out: Path | None,
+             as_json: bool, quiet: bool, progress: bool | None) -> int:
     """Estimate the parameters (and initial states) configured in CONFIG.
 
     CONFIG is a TOML file, or a saved config.toml / result.json (which
@@ -42,7 +44,7 @@ def estimate(config: str, force: bool, out: Path | None, as_json: bool, quiet: b
     the estimation did not converge.
     """
     io = Output(as_json, quiet, progress)
-    cfg = load(config)
+    cfg = with_memory_limit(load(config), memory_limit)
     exp = build(cfg, config)
     folder = out_dir(out, cfg, "estimate")
     io.cleared(folder, claim(folder, "estimate", force=force))

@@ -10,6 +10,8 @@ was named relative (they are absolute in the resolved configuration).
 from __future__ import annotations
 
 import contextlib
+import copy
+import dataclasses
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,7 +24,7 @@ from ..io.data import DataError
 if TYPE_CHECKING:
     from ..config import Config, Experiment
 
-__all__ = ["build", "load", "out_dir", "section", "sweep_tasks"]
+__all__ = ["build", "load", "out_dir", "section", "sweep_tasks", "with_memory_limit"]
 
 
 def load(config: str) -> Config:
@@ -33,6 +35,15 @@ def load(config: str) -> Config:
         if str(exc).startswith(str(config)) or not exc.key:
             raise
         raise ConfigError(exc.key, f"{exc.problem} (in {config})") from None
+
+
+def with_memory_limit(cfg: Config, limit: str | None) -> Config:
+    """``cfg`` with ``[estimate] memory_limit`` set to ``--memory-limit`` (checked by click)."""
+    if limit is None:
+        return cfg
+    data = copy.deepcopy(cfg.data)
+    data.setdefault("estimate", {})["memory_limit"] = limit
+    return dataclasses.replace(cfg, data=data)
 
 
 def build(cfg: Config, config: str, **kw: Any) -> Experiment:

@@ -28,14 +28,18 @@ from tqdm import tqdm
 from ..analysis.sections import SectionError
 from ..analysis.sweep import SweepError
 from ..config import ConfigError
+from ..estimation.budget import MemoryLimitError, parse_memory_limit
+from ..io.atomic import DiskFullError
 from ..io.data import DataError
 from ..io.folders import FolderError
 from ..io.jsonable import to_jsonable
+from ..io.lock import FolderLock, LockError
 from ..io.results import ResultError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_NOT_CONVERGED",
            "EXIT_OK", "INPUT_ERRORS", "InputError", "Interrupted", "Output", "common_options",
-           "estimate_brief", "force_option", "guard", "no_force_with_resume", "resumable"]
+           "estimate_brief", "force_option", "guard", "memory_limit_option",
+           "no_force_with_resume", "resumable"]
 
 EXIT_OK = 0
 EXIT_NOT_CONVERGED = 1
@@ -45,7 +49,8 @@ EXIT_INTERRUPTED = 130
 
 #: The errors of bad input: exit code 2. Anything else a command raises is a bug.
 INPUT_ERRORS: tuple[type[Exception], ...] = (ConfigError, DataError, ResultError, SweepError,
-                                             SectionError, FolderError)
+                                             SectionError, FolderError, MemoryLimitError,
+                                             LockError, DiskFullError)
 
 
 class InputError(click.ClickException):
@@ -97,6 +102,11 @@ class Output:
             click.echo(f"lftid: --force: cleared the earlier result from {folder} ({names})",
                        err=True)
 
+    def locked(self, lock: FolderLock) -> None:
+        """Say on stderr that a stale lock of a crashed run was taken over."""
+        if lock.note:
+            click.echo(f"lftid: {lock.note}", err=True)
+
     def bar(self, **kw: Any) -> tqdm:
         return tqdm(disable=None if self.progress is None else not self.progress,
                     file=sys.stderr, leave=False, dynamic_ncols=True, **kw)
@@ -127,6 +137,25 @@ def force_option(fn: Callable) -> Callable:
         help="Write into OUT even if it holds another kind of result or other files: "
              "lftid's own files there are cleared first (nothing else). Without it such a "
              "folder is refused (exit code 2).")(fn)
+
+
+def _memory_limit(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is not None:
+        try:
+            parse_memory_limit(value)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc).replace("`memory_limit` ", ""), ctx,
+                                     param) from None
+    return value
+
+
+def memory_limit_option(fn: Callable) -> Callable:
+    """``--memory-limit SIZE``: the limit of each estimation's memory, over [estimate]'s."""
+    return click.option(
+        "--memory-limit", metavar="SIZE", default=None, callback=_memory_limit,
+        help="Refuse an estimation whose estimated peak memory is above SIZE ('8GiB', "
+             "'500MB', bytes, or 'none') [default: [estimate] memory_limit, else half the "
+             "memory available].")(fn)
 
 
 def no_force_with_resume(force: bool, resume: bool) -> None:

@@ -11,8 +11,9 @@ import click
 
 from ..analysis.sweep import sweep as run_sweep
 from ..io.folders import claim
+from ..io.lock import hold
 from ..status import Status
-from .inputs import load, out_dir, section, sweep_tasks
+from .inputs import load, out_dir, section, sweep_tasks, with_memory_limit
 from .output import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
@@ -20,6 +21,7 @@ from .output import (
     common_options,
     force_option,
     guard,
+    memory_limit_option,
     no_force_with_resume,
     resumable,
 )
@@ -43,12 +45,13 @@ Examples:
                    "in this process, no Dask (as --scheduler serial).")
 @click.option("--processes", is_flag=True, default=None,
               help="Local cluster of worker processes instead of threads.")
+@memory_limit_option
 @force_option
 @common_options("out/<config>/sweep")
 @guard
 def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
-          processes: bool | None, force: bool, out: Path | None, as_json: bool, quiet: bool,
-          progress: bool | None) -> int:
+          processes: bool | None, memory_limit: str | None, force: bool, out: Path | None,
+          as_json: bool, quiet: bool, progress: bool | None) -> int:
     """Run one estimation per point of the [sweep] grid of CONFIG.
 
     The grid varies configuration keys (initial guesses, methods, noise
@@ -59,22 +62,16 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
     """
     io = Output(as_json, quiet, progress)
     no_force_with_resume(force, resume)
-    cfg = load(config)
+    cfg = with_memory_limit(load(config), memory_limit)
     sw = section(cfg, "sweep", config)
     tasks = sweep_tasks(cfg, config)
     folder = out_dir(out, cfg, "sweep")
-    io.cleared(folder, claim(folder, "sweep", force=force))
-    again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
-    with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \
-            resumable(f"the finished runs are kept in {folder}; continue with `{again}`"):
-        def done(i: int, run: Mapping[str, Any]) -> None:
-            bar.update(1)
-            bar.set_postfix_str(f"run {i}: {run['status']}")
-        result = run_sweep(
-            tasks, scheduler=scheduler or sw.get("scheduler"),
-            workers=workers if workers is not None else sw.get("workers"),
-            processes=processes if processes is not None else sw.get("processes", False),
-            out=folder, resume=resume, on_result=done, meta={"config": cfg.data})
+    # locked before --force may clear it: another sweep may be running there
+    with hold(folder) as lock:
+        io.locked(lock)
+        io.cleared(folder, claim(folder, "sweep", force=force))
+        result = _run(io, tasks, sw, config, folder, resume, scheduler, workers, processes,
+                      cfg.data)
     cmap = result.convergence_map()
     errors = [r for r in result.runs if r["status"] == Status.ERROR]
     io.say(f"{len(result.runs)} runs ({len(result.ran)} run now, {len(result.reused)} "
@@ -92,3 +89,20 @@ def sweep(config: str, resume: bool, scheduler: str | None, workers: int | None,
                         for r in result.runs]})
     ok = result.n_converged > 0 and not errors
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
+
+
+def _run(io: Output, tasks: list[Any], sw: Mapping[str, Any], config: str, folder: Path,
+         resume: bool, scheduler: str | None, workers: int | None, processes: bool | None,
+         data: Mapping[str, Any]) -> Any:
+    """The sweep itself, with its progress bar and Ctrl-C's hint; the SweepResult."""
+    again = shlex.join(["lftid", "sweep", config, "--out", str(folder), "--resume"])
+    with io.bar(total=len(tasks), unit="run", desc="lftid sweep") as bar, \
+            resumable(f"the finished runs are kept in {folder}; continue with `{again}`"):
+        def done(i: int, run: Mapping[str, Any]) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"run {i}: {run['status']}")
+        return run_sweep(
+            tasks, scheduler=scheduler or sw.get("scheduler"),
+            workers=workers if workers is not None else sw.get("workers"),
+            processes=processes if processes is not None else sw.get("processes", False),
+            out=folder, resume=resume, on_result=done, meta={"config": data})

@@ -58,6 +58,7 @@ from .values import (
     Free,
     GridValues,
     Matrix,
+    MemoryLimit,
     Method,
     Noise,
     PassThrough,
@@ -420,6 +421,8 @@ class EstimateBase(Table):
     coloured_residuals: Bool | None = None
     rcond_warning: Positive | None = None
     auto_rcond: Positive | None = None
+    # A resource limit, not part of the result: bytes, "8 GiB" or "none" (lftid.estimation.budget)
+    memory_limit: MemoryLimit | None = None
 
     @model_validator(mode="after")
     def _tables(self) -> EstimateBase:

@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import PlainValidator, ValidationInfo
 
 from ..estimation import PROCEDURES
+from ..estimation.budget import parse_memory_limit
 from ..estimation.globalization import (
     Backtracking,
     Blend,
@@ -44,6 +45,7 @@ __all__ = [
     "Free",
     "GridValues",
     "Matrix",
+    "MemoryLimit",
     "Method",
     "Noise",
     "PassThrough",
@@ -156,6 +158,15 @@ def _weights(v: Any) -> Any:
         return [within((i,), as_float, x, nonneg=True) for i, x in enumerate(v)]
     raise fail("must be a list of numbers (one per output), a matrix, a table of weights by "
                "output name, or \"ml\" (maximum likelihood).")
+
+
+def _memory_limit(v: Any) -> Any:
+    """A size (``"8 GiB"``), a number of bytes, or ``"none"``; kept as given."""
+    try:
+        parse_memory_limit(v)
+    except ValueError as exc:
+        raise fail(str(exc).replace("`memory_limit` ", "")) from None
+    return v
 
 
 def _aids(v: Any) -> Any:
@@ -307,6 +318,7 @@ EstimateX0 = Annotated[Any, PlainValidator(_estimate_x0)]
 Weights = Annotated[Any, PlainValidator(_weights)]
 Bounds = Annotated[Any, PlainValidator(_bounds)]
 Aids = Annotated[Any, PlainValidator(_aids)]
+MemoryLimit = Annotated[Any, PlainValidator(_memory_limit)]
 Window = Annotated[Any, PlainValidator(_window)]
 Signals = Annotated[Any, PlainValidator(_signals)]
 GridValues = Annotated[Any, PlainValidator(grid_values)]

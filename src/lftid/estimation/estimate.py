@@ -12,6 +12,7 @@ from ..models.base import Model
 from ..numerics.threads import one_blas_thread
 from ..record import Record
 from .aids import Bounds, first_segment_states, step_aids, with_continuation, with_segments
+from .budget import check_budget, estimate_budget
 from .engine import Problem, RecordProblem, run, simulated_cost
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .options import DEFAULTS, EstimateOptions
@@ -40,6 +41,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              levenberg_marquardt: LevenbergMarquardt | bool | None = None,
              segments: Segments | int | None = None, start: str | Blend = DEFAULTS.start,
              continuation: Continuation | None = None, aids: str | Auto = DEFAULTS.aids,
+             memory_limit: float | str | None = None,
              callback: Callable[[StepRecord], None] | None = None) -> Estimate:
     """Estimate parameters and initial states by quasi-linearization.
 
@@ -114,6 +116,11 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         ``"none"``: the paper's procedures exactly. Aids given one by one
         (``damping``, ``levenberg_marquardt``, ``segments``, ``start``,
         ``continuation``) replace the automatic choice.
+    memory_limit : float or str, optional
+        Refuse the run, before it allocates anything, when its estimated
+        peak memory is above this: bytes, a size such as ``"8 GiB"``, or
+        ``"none"`` (no limit). Default: half the memory available when it
+        starts (:mod:`lftid.estimation.budget`).
     callback : callable, optional
         Called with each :class:`StepRecord` (for progress bars).
 
@@ -122,6 +129,14 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
     Estimate
         ``converged`` and ``status`` say whether and why it stopped; a
         diverging iteration returns ``converged=False`` and never raises.
+
+    Raises
+    ------
+    MemoryLimitError
+        The run would need more memory than ``memory_limit`` (a
+        ``ValueError``; the message names refine, the samples and the sizes).
+    ValueError, TypeError
+        Options that do not fit the model or the records.
 
     Examples
     --------
@@ -135,7 +150,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         coloured_residuals=coloured_residuals, rcond_warning=rcond_warning,
         auto_rcond=auto_rcond, damping=damping, levenberg_marquardt=levenberg_marquardt,
         segments=segments, start=start, continuation=continuation, aids=aids,
-        callback=callback)
+        memory_limit=memory_limit, callback=callback)
     with one_blas_thread():
         return estimate_with(model, records, guess, opts)
 
@@ -151,6 +166,7 @@ def estimate_with(model: Model, records: Record | Sequence[Record], guess: Param
     def solve(recs: list[Record], g: object, x0: object, o: EstimateOptions) -> Estimate:
         return estimate_with(model, recs, g, replace(o, x0=x0))
 
+    _check_memory(model, records, options)
     if options.strategy is not None:
         return _estimate_auto(model, records, guess, options, options.strategy)
     if options.continuation is not None:
@@ -169,6 +185,27 @@ def estimate_with(model: Model, records: Record | Sequence[Record], guess: Param
         return with_segments(model, recs, w, x0s, first_free, options, prepare, run, solve)
     problem, guess_d, opts = _prepare(model, records, guess, options)
     return run(problem, guess_d, opts, start=options.start)
+
+
+def _check_memory(model: Model, records: Record | Sequence[Record],
+                  options: EstimateOptions) -> None:
+    """Refuse, before any grid is made, a run past the memory limit (:mod:`.budget`)."""
+    refine, max_step = options.refine, options.max_step
+    try:
+        if isinstance(refine, bool) or int(refine) != refine or refine < 1 or (
+                max_step is not None and not max_step > 0):
+            return  # Grid.from_samples says what is wrong with them
+    except (TypeError, ValueError):
+        return
+    recs = _as_records(records)
+    procedure = get_procedure(options.method)
+    free = options.free
+    cw = model.n_parameters if free is None else len(free)
+    cx = model.n_states if options.auto_x0 else max(
+        f.size for f in _free_states(model, options.estimate_x0, len(recs)))
+    budget = estimate_budget(model, recs, procedure, refine=int(refine), max_step=max_step,
+                             n_free_parameters=cw, n_free_states=cx)
+    check_budget(budget, options.memory_limit, refine=int(refine), max_step=max_step)
 
 
 def _estimate_auto(model: Model, records: Record | Sequence[Record], guess: ParamsLike,

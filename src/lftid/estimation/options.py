@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..names import shown
+from .budget import parse_memory_limit
 from .globalization import Backtracking, Blend, Continuation, LevenbergMarquardt, Segments
 from .strategy import AUTO, Auto
 
@@ -174,9 +175,12 @@ class EstimateOptions:
     start: str | Blend = DEFAULTS.start
     continuation: Continuation | None = None
     aids: Any = DEFAULTS.aids
+    memory_limit: Any = None
     callback: Callable[[Any], None] | None = field(default=None, compare=False)
 
     def __post_init__(self):
+        # bytes; None: the default share of the memory available (see .budget)
+        object.__setattr__(self, "memory_limit", parse_memory_limit(self.memory_limit))
         if int(self.max_steps) != self.max_steps or self.max_steps < 1:
             raise ValueError("`max_steps` must be a positive integer, got "
                              f"{shown(self.max_steps)}.")

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..names import shown, suggest
-from ..record import INTERPOLATIONS, Record
+from ..record import INTERPOLATIONS, LARGEST_SAMPLE, Record, too_large
 from .atomic import atomic_write_text
 
 __all__ = [
@@ -380,6 +380,7 @@ def _check_inputs(table: ChannelTable, in_map: Mapping[str, ChannelRef], u_cols:
                             f"sample ({shown(col[i])}) at {table.where(row_offset + i)}, t = "
                             f"{t[i]:g} s; inputs cannot be missing (missing = 'drop' applies "
                             "to outputs).")
+        _check_magnitude(table, f"input {signal!r} (channel {ref!r})", col, t, row_offset)
 
 
 def _check_outputs(table: ChannelTable, out_map: Mapping[str, ChannelRef],
@@ -401,6 +402,19 @@ def _check_outputs(table: ChannelTable, out_map: Mapping[str, ChannelRef],
                             "samples out of the cost.")
         if bad.size == col.size:
             raise DataError(f"{p}: output {signal!r} (channel {ref!r}) has no valid sample.")
+        _check_magnitude(table, f"output {signal!r} (channel {ref!r})", col, t, row_offset)
+
+
+def _check_magnitude(table: ChannelTable, what: str, col: np.ndarray, t: np.ndarray,
+                     row_offset: int) -> None:
+    """Refuse a finite sample past :data:`~lftid.record.LARGEST_SAMPLE` (a fill value, a unit)."""
+    bad = np.flatnonzero(too_large(col))
+    if bad.size:
+        i = int(bad[0])
+        raise DataError(f"{table.path}: {what} has an absurdly large sample ({shown(col[i])}) "
+                        f"at {table.where(row_offset + i)}, t = {t[i]:g} s ({bad.size} in all): "
+                        f"beyond {LARGEST_SAMPLE:g} in magnitude it overflows the integration "
+                        "and the cost; check the file there (a fill value, a unit).")
 
 
 def save_csv(path: str | os.PathLike, record: Record, y: np.ndarray | None = None,

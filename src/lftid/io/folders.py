@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from .atomic import atomic_write_text
+from .lock import LOCK_FILE
 
 __all__ = ["FOLDER_KINDS", "MARKER_FILE", "FolderError", "claim", "clear", "folder_kinds"]
 
@@ -90,11 +91,11 @@ def _describe(kind: str) -> str:
 
 
 def _entries(folder: Path) -> tuple[str, ...]:
-    """The folder's entries, less the marker and the temporary files of atomic writes."""
+    """The folder's entries, less the marker, the lock and the temporary files of atomic writes."""
     if not folder.is_dir():
         return ()
     return tuple(sorted(p.name + ("/" if p.is_dir() else "") for p in folder.iterdir()
-                        if p.name != MARKER_FILE
+                        if p.name not in (MARKER_FILE, LOCK_FILE)
                         and not (p.name.startswith(".") and p.name.endswith(".tmp"))))
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import uuid
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -11,6 +13,7 @@ from typing import Any
 from distributed import as_completed
 from tqdm import tqdm
 
+from ...io.lock import hold
 from .client import connect
 from .result import SweepResult
 from .store import prepare_folder, write_run, write_summary
@@ -64,6 +67,10 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
         When ``out`` holds another sweep, or finished runs and not
         ``resume``; when the scheduler cannot be reached; for ``workers=0``
         with a cluster's address or client.
+    LockError
+        When another process runs a sweep into ``out`` (its lock, held for
+        the whole sweep: :mod:`lftid.io.lock`); a stale lock of a crashed
+        run is taken over with a warning.
     """
     tasks = tuple(tasks)
     for i, t in enumerate(tasks):
@@ -72,9 +79,21 @@ def sweep(tasks: Sequence[SweepTask], *, scheduler: Any = None, workers: int | N
     if resume and out is None:
         raise ValueError("`resume` needs the sweep folder `out`.")
     scheduler = _scheduler(scheduler, workers)
+    folder = Path(out) if out is not None else None
+    with hold(folder) if folder is not None else contextlib.nullcontext() as lock:
+        if lock is not None and lock.note:
+            warnings.warn(f"lftid sweep: {lock.note}", stacklevel=2)
+        return _sweep(tasks, scheduler, workers, processes, folder, resume, progress,
+                      on_result, meta, timeout)
+
+
+def _sweep(tasks: tuple[SweepTask, ...], scheduler: Any, workers: int | None, processes: bool,
+           folder: Path | None, resume: bool, progress: bool,
+           on_result: Callable[[int, dict[str, Any]], None] | None,
+           meta: Mapping[str, Any] | None, timeout: float) -> SweepResult:
+    """:func:`sweep` with its arguments checked and its folder locked."""
     fps = [t.fingerprint() for t in tasks]
     runs: list[dict[str, Any] | None] = [None] * len(tasks)
-    folder = Path(out) if out is not None else None
     reused: list[int] = []
     if folder is not None:
         for i, run in prepare_folder(folder, tasks, fps, resume, meta).items():

@@ -111,6 +111,10 @@ class SweepTask:
         """A hash of everything that determines the run (for resuming)."""
         if self.config is not None:
             cfg = {k: v for k, v in self.config.items() if k != "source"}
+            if "memory_limit" in (cfg.get("estimate") or {}):
+                # a resource limit, not part of the run: a sweep resumes under another one
+                cfg["estimate"] = {k: v for k, v in cfg["estimate"].items()
+                                   if k != "memory_limit"}
             content: Any = {"label": self.label, "config": cfg}
         else:
             content = {"label": self.label, "guess": self.guess,

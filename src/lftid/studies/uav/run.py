@@ -5,12 +5,14 @@ from __future__ import annotations
 import os
 import shutil
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from lftid.analysis.sweep import local_cluster
+from lftid.io.lock import hold
 from lftid.progress import format_duration, progress_mode
 
 from .data import _data
@@ -71,15 +73,32 @@ def run_study(out: str | os.PathLike = "lftid-report", quick: bool = False, quie
         The content of ``results.json``: every table, each run's outcome,
         the aid comparison, the verdict on the paper's conclusions and the
         timings.
+
+    Raises
+    ------
+    LockError
+        When another process runs a study (or a sweep) into ``out``
+        (:mod:`lftid.io.lock`).
     """
-    t_start = time.perf_counter()
     if quick and complete:
         raise ValueError("`quick` and `complete` exclude each other.")
+    # held for the whole study: a second study into `out` would clear its sweeps
+    with hold(out) as lock:
+        if lock.note:
+            warnings.warn(f"lftid demo: {lock.note}", stacklevel=2)
+        return _run(Path(out), quick, quiet, workers, settings, resume, progress, complete)
+
+
+def _run(out: Path, quick: bool, quiet: bool, workers: int | None,
+         settings: StudySettings | None, resume: bool, progress: bool | None,
+         complete: bool) -> dict[str, Any]:
+    """:func:`run_study` in its locked folder."""
+    t_start = time.perf_counter()
     version = ("custom" if settings is not None else "quick" if quick else
                "complete" if complete else "standard")
     s = settings or (StudySettings.quick() if quick else
                      StudySettings.complete() if complete else StudySettings())
-    st = _Study(Path(out), s, quiet, resume=resume, progress=progress_mode(progress, quiet))
+    st = _Study(out, s, quiet, resume=resume, progress=progress_mode(progress, quiet))
     st.out.mkdir(parents=True, exist_ok=True)
     if not resume:
         shutil.rmtree(st.sweeps, ignore_errors=True)
