@@ -99,3 +99,67 @@ def test_a_record_with_a_huge_sample_never_reaches_the_estimator():
     with pytest.raises(ValueError, match=r"absurdly large sample 1e\+308 at index 20 "
                                          r"\(t = 5 s\), channel 1 \(output 'vel'\)"):
         estimate(cubic_damper(), rec.with_outputs(y), CUBIC_DAMPER_GUESS)
+
+
+# -- gaps between maneuvers ----------------------------------------------------------------
+
+def _two_maneuvers(gap: float = 30.0):
+    """Two 5 s maneuvers of the cubic damper (0.05 s samples) from different initial
+    states, ``gap`` seconds apart in one time column, simulated each on its own."""
+    from lftid import simulate
+    from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE
+
+    model = cubic_damper()
+    parts = []
+    for t0, x0 in ((0.0, {"pos": 0.5, "vel": 0.0}), (5.0 + gap, {"pos": -0.3, "vel": 0.4})):
+        t = t0 + np.linspace(0.0, 5.0, 101)
+        rec = Record(t, 2.0 * np.sin(1.3 * t), inputs=["F"])
+        parts.append((t, rec.u, simulate(model, CUBIC_DAMPER_TRUE, x0, rec).y, x0))
+    return model, parts
+
+
+def test_a_gap_between_maneuvers_is_refused_naming_where_it_is():
+    _, parts = _two_maneuvers()
+    t = np.concatenate([p[0] for p in parts])
+    with pytest.raises(ValueError, match=r"gap of 30 s between t\[100\] = 5 s and t\[101\] = "
+                       r"35 s \(1 gap longer than 5 times the median sample interval of "
+                       r"0\.05 s\).*never integrated across.*lftid\.maneuvers"):
+        Record(t, np.zeros(t.size))
+    Record(t, np.zeros(t.size), max_gap=None)  # asked for: accepted
+    with pytest.raises(ValueError, match=r"max_gap = 10 s"):
+        Record(t, np.zeros(t.size), max_gap=10.0)
+    # irregular sampling within a maneuver is no gap
+    Record(np.cumsum(np.r_[0.0, np.tile([0.01, 0.04], 50)]))
+
+
+def test_maneuvers_splits_at_the_gaps_into_records_of_their_own_samples():
+    from lftid import maneuvers
+
+    _, parts = _two_maneuvers()
+    t, u, y = (np.concatenate([p[k] for p in parts]) for k in range(3))
+    recs = maneuvers(t, u, y, inputs=["F"], outputs=["pos", "vel"], name="flight 3")
+    assert [r.name for r in recs] == ["flight 3 1", "flight 3 2"]
+    for rec, (tp, up, yp, _) in zip(recs, parts, strict=True):
+        np.testing.assert_array_equal(rec.t, tp)
+        np.testing.assert_array_equal(rec.u, up)
+        np.testing.assert_array_equal(rec.y, yp)
+    assert len(maneuvers(parts[0][0], parts[0][1])) == 1
+    lone = np.r_[parts[0][0], 40.0, 80.0 + parts[0][0]]
+    with pytest.raises(ValueError, match=r"maneuver 2 of 3 holds one sample \(t = 40 s\)"):
+        maneuvers(lone)
+
+
+def test_the_maneuvers_of_a_gapped_record_are_estimated_each_from_its_own_state():
+    from lftid import maneuvers
+    from lftid.cases.cubic_damper import CUBIC_DAMPER_TRUE
+
+    model, parts = _two_maneuvers()
+    t, u, y = (np.concatenate([p[k] for p in parts]) for k in range(3))
+    recs = maneuvers(t, u, y, inputs=["F"], outputs=["pos", "vel"])
+    res = estimate(model, recs, CUBIC_DAMPER_GUESS, x0=[{"pos": 0.0}, {"pos": 0.0}],
+                   estimate_x0="all", method="kogan")
+    assert res.converged
+    for k, v in CUBIC_DAMPER_TRUE.items():
+        assert res.params[k] == pytest.approx(v, rel=1e-6), k
+    for x0_fit, (*_, x0_true) in zip(res.x0, parts, strict=True):
+        np.testing.assert_allclose(x0_fit, [x0_true["pos"], x0_true["vel"]], atol=1e-6)

@@ -40,7 +40,7 @@ from .models import (
     SympyElement,
     SympyNonlinearity,
 )
-from .record import Record
+from .record import Record, maneuvers
 from .simulate import Simulation, simulate
 
 __version__ = "0.1.0"
@@ -81,6 +81,7 @@ __all__ = [
     "Term",
     "equation_error",
     "estimate",
+    "maneuvers",
     "sensitivity",
     "simulate",
 ]

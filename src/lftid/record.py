@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from itertools import pairwise
+from typing import Any
 
 import numpy as np
 
 from .names import check_names, shown
 
-__all__ = ["INTERPOLATIONS", "LARGEST_SAMPLE", "Record", "too_large"]
+__all__ = ["GAP_FACTOR", "INTERPOLATIONS", "LARGEST_SAMPLE", "Record", "find_gaps", "maneuvers",
+           "too_large"]
 
 #: Rules for the input between samples.
 INTERPOLATIONS = ("linear", "zoh")
@@ -25,6 +28,31 @@ def too_large(values: np.ndarray) -> np.ndarray:
     """Where the finite ``values`` exceed :data:`LARGEST_SAMPLE` in magnitude (a boolean mask)."""
     with np.errstate(invalid="ignore"):
         return np.isfinite(values) & (np.abs(values) > LARGEST_SAMPLE)
+
+
+#: A record is one maneuver: a sample interval longer than this many times the
+#: record's median interval is a gap between maneuvers, which no integration
+#: may cross (one RK4 step over it, or a step on interpolated inputs, would be
+#: silently wrong). ``max_gap`` overrides it.
+GAP_FACTOR = 5.0
+
+
+def find_gaps(t: np.ndarray, max_gap: float | str | None = "auto") -> np.ndarray:
+    """Indices ``i`` where ``t[i + 1] - t[i]`` is a gap between maneuvers.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Strictly increasing sample times [s].
+    max_gap : float, "auto" or None
+        The longest sample interval that is not a gap [s]; ``"auto"``:
+        :data:`GAP_FACTOR` times the median interval; ``None``: no gaps.
+    """
+    dt = np.diff(t)
+    if max_gap is None or dt.size == 0:
+        return np.zeros(0, dtype=int)
+    limit = GAP_FACTOR * float(np.median(dt)) if max_gap == "auto" else float(max_gap)
+    return np.flatnonzero(dt > limit)
 
 
 class Record:
@@ -54,13 +82,18 @@ class Record:
         Units of the channels, by name (kept for reports).
     name : str, optional
         Name of the record (maneuver).
+    max_gap : float, "auto" or None
+        The longest sample interval [s] a record may hold (``"auto"``:
+        :data:`GAP_FACTOR` times the median interval; ``None``: any). A
+        longer one is a gap between maneuvers and is refused, naming it:
+        :func:`maneuvers` splits such data into one record per maneuver.
     """
 
     def __init__(self, t: object, u: object = None, y: object = None, *,
                  inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
                  interpolation: str = "linear", missing: str = "error",
                  n_inputs: int | None = None, units: Mapping[str, str] | None = None,
-                 name: str | None = None):
+                 name: str | None = None, max_gap: float | str | None = "auto"):
         t_arr = np.asarray(t, dtype=float)
         if t_arr.ndim != 1 or t_arr.size < 2:
             raise ValueError(f"`t` must be 1-D with at least 2 samples, got shape {t_arr.shape}.")
@@ -74,6 +107,7 @@ class Record:
             raise ValueError(f"`t` must be strictly increasing; it is {kind} at index {i + 1} "
                              f"(t[{i + 1}] = {shown(t_arr[i + 1])} follows t[{i}] = "
                              f"{shown(t_arr[i])}).")
+        _check_gaps(t_arr, max_gap)
         if interpolation not in INTERPOLATIONS:
             raise ValueError(f"`interpolation` must be one of {INTERPOLATIONS}, "
                              f"got {interpolation!r}.")
@@ -81,6 +115,7 @@ class Record:
             raise ValueError(f"`missing` must be 'error' or 'drop', got {missing!r}.")
         self.t = t_arr
         self.t.setflags(write=False)
+        self.max_gap = max_gap
         N = t_arr.size
         self.interpolation = interpolation
         self._u_fun: Callable | None = None
@@ -207,7 +242,7 @@ class Record:
         return Record(self.t, self.u if self._u_fun is None else self._u_fun, y,
                       inputs=self.input_names, outputs=outputs or self.output_names or None,
                       interpolation=self.interpolation, units=self.units, name=self.name,
-                      missing="drop")
+                      missing="drop", max_gap=self.max_gap)
 
     def __repr__(self) -> str:
         return (f"Record(name={self.name!r}, samples={self.n_samples}, t=[{self.t[0]:g}, "
@@ -239,3 +274,76 @@ def _as_channels(value: object, N: int, name: str) -> np.ndarray:
         raise ValueError(f"`{name}` must have shape ({N}, channels) to match `t` with {N} "
                          f"samples, got {arr.shape}.")
     return arr
+
+
+def _check_gaps(t: np.ndarray, max_gap: float | str | None) -> None:
+    if not (max_gap is None or max_gap == "auto" or (
+            isinstance(max_gap, int | float) and not isinstance(max_gap, bool) and max_gap > 0)):
+        raise ValueError(f"`max_gap` must be a positive number of seconds, 'auto' or None, "
+                         f"got {max_gap!r}.")
+    gaps = find_gaps(t, max_gap)
+    if gaps.size:
+        i = int(gaps[0])
+        dt = np.diff(t)
+        median = float(np.median(dt))
+        limit = (f"{GAP_FACTOR:g} times the median sample interval of {median:g} s"
+                 if max_gap == "auto" else f"max_gap = {max_gap:g} s")
+        raise ValueError(
+            f"`t` has a gap of {dt[i]:g} s between t[{i}] = {t[i]:g} s and t[{i + 1}] = "
+            f"{t[i + 1]:g} s ({gaps.size} gap{'s' if gaps.size > 1 else ''} longer than {limit}):"
+            " a record is one maneuver and is never integrated across a gap; split the data "
+            "with lftid.maneuvers(t, u, y, ...) (or load_record(..., gaps='split')), one record "
+            "and initial state per maneuver, or pass max_gap=None to integrate across it.")
+
+
+def maneuvers(t: object, u: object = None, y: object = None, *,
+              max_gap: float | str = "auto", name: str | None = None,
+              **kwargs: Any) -> list[Record]:
+    """Split sampled data at its gaps: one :class:`Record` per maneuver.
+
+    Parameters
+    ----------
+    t, u, y
+        As for :class:`Record` (``u`` an array, not a function).
+    max_gap : float or "auto"
+        The longest sample interval within a maneuver [s] (see
+        :func:`find_gaps`).
+    name : str, optional
+        The records are named ``"<name> 1"``, ``"<name> 2"``, ... (one
+        maneuver: ``name``).
+    **kwargs
+        Passed to each :class:`Record` (``inputs``, ``outputs``, ``units``, ...).
+
+    Returns
+    -------
+    list of Record
+        In time order; estimate them together, each with its own initial state.
+
+    Raises
+    ------
+    ValueError
+        A maneuver of fewer than two samples, or as :class:`Record`.
+    """
+    if callable(u):
+        raise TypeError("`u` must be sampled (an array) to be split at gaps.")
+    t_arr = np.asarray(t, dtype=float)
+    if t_arr.ndim != 1 or t_arr.size < 2:
+        raise ValueError(f"`t` must be 1-D with at least 2 samples, got shape {t_arr.shape}.")
+    dt = np.diff(t_arr)
+    if np.any(~np.isfinite(dt)) or np.any(dt <= 0):
+        Record(t_arr, max_gap=None)  # the time checks' own message
+    cuts = find_gaps(t_arr, max_gap) + 1
+    bounds = [0, *cuts.tolist(), t_arr.size]
+    u_arr = None if u is None else np.asarray(u, dtype=float)
+    y_arr = None if y is None else np.asarray(y, dtype=float)
+    out = []
+    for k, (a, b) in enumerate(pairwise(bounds)):
+        if b - a < 2:
+            raise ValueError(f"maneuver {k + 1} of {len(bounds) - 1} holds one sample "
+                             f"(t = {t_arr[a]:g} s) between gaps: drop it or lower max_gap.")
+        label = name if len(bounds) == 2 else f"{name or 'maneuver'} {k + 1}"
+        out.append(Record(t_arr[a:b], None if u_arr is None else u_arr[a:b],
+                          None if y_arr is None else y_arr[a:b], name=label,
+                          max_gap=None, **kwargs))
+    return out
+

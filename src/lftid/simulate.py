@@ -115,7 +115,8 @@ class Simulation:
         rec = self.record
         u = rec.u if rec.input_function is None else rec.input_function
         return Record(rec.t, u, y, inputs=rec.input_names, outputs=self.output_names,
-                      interpolation=rec.interpolation, units=rec.units, name=rec.name)
+                      interpolation=rec.interpolation, units=rec.units, name=rec.name,
+                      max_gap=rec.max_gap)
 
 
 def as_record(record_or_t: Record | object, u: object = None, *,

@@ -145,3 +145,18 @@ def test_a_huge_value_in_a_csv_record_names_the_file_channel_line_and_time(tmp_p
     assert f"d.csv: output 'pos' (channel 'pos') has an {what} at row 3 (line 5), t = 0.3 s" \
         in err
     assert "diverged" not in err
+
+
+def test_a_csv_record_with_a_gap_is_refused_naming_its_lines_never_integrated(tmp_path,
+                                                                              monkeypatch):
+    times = [0.1 * i for i in range(6)] + [30.5 + 0.1 * i for i in range(6)]
+    rows = [f"{t:.1f},0,0.5,0" for t in times]
+    (tmp_path / "d.csv").write_text("t,F,pos,vel\n" + "\n".join(rows) + "\n")
+    cfg = tmp_path / "rec.toml"
+    cfg.write_text("[model]\nbenchmark = 'cubic_damper'\n[[record]]\nfile = 'd.csv'\n"
+                   "[estimate]\nguess = {k = 3.0, be = 0.8}\n")
+    monkeypatch.chdir(tmp_path)
+    err = one_line_error(run("estimate", "rec.toml", "--out", tmp_path / "o"))
+    assert ("d.csv: the time channel 't' jumps by 30 s from t = 0.5 s at row 5 (line 7) to "
+            "t = 30.5 s at row 6 (line 8)") in err
+    assert "never integrated across" in err

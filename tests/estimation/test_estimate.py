@@ -102,7 +102,10 @@ def test_irregular_sample_times_are_refined_per_interval():
     model = cubic_damper()
     rng = np.random.default_rng(5)
     t = np.sort(np.concatenate([[0.0, 8.0], rng.uniform(0, 8, 60)]))
-    sim = simulate(model, {"k": 4.0, "be": 0.5}, CUBIC_DAMPER_X0, Record(t, np.sin(t)))
+    # random times: the longest interval is some 6 times the median, no gap between
+    # maneuvers, so the record says so (max_gap=None)
+    sim = simulate(model, {"k": 4.0, "be": 0.5}, CUBIC_DAMPER_X0,
+                   Record(t, np.sin(t), max_gap=None))
     res = estimate(model, sim.to_record(), {"k": 3.0, "be": 0.8}, x0=CUBIC_DAMPER_X0,
                    method="ql2", max_step=0.02, tol=1e-8)
     assert res.converged and rel_err(res, {"k": 4.0, "be": 0.5}) < 1e-6

@@ -298,3 +298,28 @@ def test_an_absurdly_large_sample_names_file_channel_row_line_time_and_value(tmp
     msg = str(info.value)
     assert msg.startswith(f"{f}: {what} at row 1 (line 3), t = 1 s (1 in all): beyond 1e+150")
     assert "check the file there (a fill value, a unit)" in msg
+
+
+def test_a_file_with_a_gap_is_refused_naming_its_lines_or_split_on_request(tmp_path):
+    from lftid import maneuvers
+
+    t = np.r_[np.arange(0.0, 1.0, 0.1), 31.0 + np.arange(0.0, 1.0, 0.1)]
+    u, y = np.sin(t), np.cos(t)
+    path = tmp_path / "two.csv"
+    rows = zip(t.tolist(), u.tolist(), y.tolist(), strict=True)
+    path.write_text("t,u,y\n" + "".join(f"{a!r},{b!r},{c!r}\n" for a, b, c in rows))
+    with pytest.raises(DataError, match=r"two\.csv: the time channel 't' jumps by 30\.1 s from "
+                       r"t = 0\.9 s at row 9 \(line 11\) to t = 31 s at row 10 \(line 12\) "
+                       r"\(1 such gap\).*"
+                       r"never integrated across; pass gaps='split'"):
+        load_record(path, inputs=["u"], outputs=["y"])
+    recs = load_record(path, inputs=["u"], outputs=["y"], gaps="split")
+    ref = maneuvers(t, u[:, None], y[:, None], inputs=["u"], outputs=["y"], name="two.csv")
+    assert [r.name for r in recs] == ["two.csv 1", "two.csv 2"]
+    for got, want in zip(recs, ref, strict=True):
+        np.testing.assert_array_equal(got.t, want.t)
+        np.testing.assert_array_equal(got.y, want.y)
+    # a larger max_gap keeps it one record; a bad gaps word is named
+    assert isinstance(load_record(path, inputs=["u"], outputs=["y"], max_gap=60.0), Record)
+    with pytest.raises(DataError, match=r"`gaps` must be 'error' or 'split', got 'join'"):
+        load_record(path, inputs=["u"], outputs=["y"], gaps="join")

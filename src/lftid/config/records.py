@@ -64,7 +64,8 @@ def _case_record(spec: Mapping[str, Any], key: str) -> Record:
         raise ConfigError(key, str(exc)) from None
     if spec.get("name"):
         rec = Record(rec.t, rec.u, rec.y, inputs=rec.input_names, outputs=rec.output_names,
-                     units=rec.units, name=spec["name"], interpolation=spec["interpolation"])
+                     units=rec.units, name=spec["name"], interpolation=spec["interpolation"],
+                     max_gap=rec.max_gap)
     return rec
 
 

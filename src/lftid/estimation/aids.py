@@ -287,7 +287,7 @@ def record_slice(rec: Record, i0: int, i1: int, drop_first: bool = False) -> Rec
     u = rec._u_fun if rec._u_fun is not None else rec.u[i0:i1]
     return Record(rec.t[i0:i1], u, y, inputs=rec.input_names, outputs=rec.output_names,
                   interpolation=rec.interpolation, missing="drop", units=rec.units,
-                  name=rec.name)
+                  name=rec.name, max_gap=rec.max_gap)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..names import shown, suggest
-from ..record import INTERPOLATIONS, LARGEST_SAMPLE, Record, too_large
+from ..record import INTERPOLATIONS, LARGEST_SAMPLE, Record, find_gaps, maneuvers, too_large
 from .atomic import atomic_write_text
 
 __all__ = [
@@ -236,7 +236,8 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
                 interpolation: str = "linear", missing: str = "error",
                 units: Mapping[str, str] | None = None, name: str | None = None,
                 window: tuple[float, float] | None = None, delimiter: str | None = None,
-                columns: Sequence[str] | None = None) -> Record:
+                columns: Sequence[str] | None = None, gaps: str = "error",
+                max_gap: float | str = "auto") -> Record | list[Record]:
     """Read a record (time, inputs, measured outputs) from a data file.
 
     Parameters
@@ -264,10 +265,17 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
         Name of the record (default: the file name).
     window : (float, float), optional
         Keep only the samples with ``window[0] <= t <= window[1]`` [s].
+    gaps : {"error", "split"}
+        A sample interval longer than ``max_gap`` [s] (``"auto"``: see
+        :func:`lftid.record.find_gaps`) is a gap between maneuvers, never
+        integrated across: an error naming it, or the file split there into
+        one record per maneuver (:func:`lftid.maneuvers`).
 
     Returns
     -------
-    Record
+    Record, or list of Record
+        One record; with ``gaps="split"`` the list of its maneuvers (one
+        where the file has no gap), named ``"<name> 1"``, ``"<name> 2"``, ...
 
     Raises
     ------
@@ -275,8 +283,11 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
         Missing channels, channels of unequal length, time that is not
         finite or not strictly increasing (duplicated or decreasing samples),
         non-finite inputs, infinite outputs, NaN outputs unless
-        ``missing="drop"``, an output with no valid sample, too few samples.
+        ``missing="drop"``, an output with no valid sample, too few samples,
+        a gap with ``gaps="error"``.
     """
+    if gaps not in ("error", "split"):
+        raise DataError(f"`gaps` must be 'error' or 'split', got {gaps!r}.")
     if interpolation not in INTERPOLATIONS:
         raise DataError(f"`interpolation` must be one of {list(INTERPOLATIONS)}, got "
                         f"{interpolation!r}.")
@@ -304,10 +315,25 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
     unit_map.update({str(k): str(v) for k, v in (units or {}).items()})
     u = np.column_stack(u_cols) if u_cols else None
     y = np.column_stack(y_cols) if y_cols else None
+    kwargs = dict(inputs=list(in_map) or None, outputs=list(out_map) or None,
+                  interpolation=interpolation, missing=missing, units=unit_map)
     try:
-        return Record(t, u, y, inputs=list(in_map) or None, outputs=list(out_map) or None,
-                      interpolation=interpolation, missing=missing, units=unit_map,
-                      name=name or p.name)
+        found = find_gaps(t, max_gap)
+    except (TypeError, ValueError):
+        raise DataError(f"`max_gap` must be a positive number of seconds or 'auto', got "
+                        f"{max_gap!r}.") from None
+    if found.size and gaps == "error":
+        i = int(found[0])
+        raise DataError(
+            f"{p}: the time channel {time!r} jumps by {t[i + 1] - t[i]:g} s from "
+            f"t = {t[i]:g} s at {table.where(i + row_offset)} to t = {t[i + 1]:g} s at "
+            f"{table.where(i + 1 + row_offset)} ({found.size} such gap"
+            f"{'s' if found.size > 1 else ''}): a gap between maneuvers is never integrated "
+            "across; pass gaps='split' for one record per maneuver, or max_gap.")
+    try:
+        if gaps == "split":
+            return maneuvers(t, u, y, max_gap=max_gap, name=name or p.name, **kwargs)
+        return Record(t, u, y, name=name or p.name, max_gap=max_gap, **kwargs)
     except (TypeError, ValueError) as exc:
         # Everything above should have caught it; keep the promise of one error kind.
         raise DataError(f"{p}: {exc}") from None
