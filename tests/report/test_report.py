@@ -90,7 +90,10 @@ def test_estimate_report(estimate_folder):
     assert page_path == estimate_folder / "report.html"
     page = page_path.read_text()
     images = _self_contained(page)
-    assert len(images) >= 4  # fit, residuals, parameters, cost
+    assert len(images) >= 5  # fit, residuals, their autocorrelation, parameters, cost
+    assert "<img alt='residual autocorrelation'" in page
+    assert re.search(r"<th>lags outside the white band</th>", page)
+    assert re.search(r"<td>\d+ %</td>", page)
     assert "converged" in page and "report test" in page
     assert "A &lt;small&gt; &amp; quick case." in page  # escaped
     for text in ("Estimates", "J/N", "initial states", "std. error", "config.toml"):

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.residuals import residual_autocorrelation
 from ..analysis.sweep.maps import ConvergenceMap, legend
 from ..io.atomic import atomic_write_text
 from ..io.results import Result, load_result
@@ -282,9 +283,16 @@ def _record_figures(result: Result, names: Sequence[str], fitted_label: str) -> 
                    float("nan") for j in range(res.shape[1])]
             out.append(_img(plots.plot_residuals(arr["t"], res, names, units=units,
                                                  title="residuals (measured - model)")))
-            out.append(_table(["output", "RMS residual"],
-                              [[_with_units([n], units)[0], _num(v)]
-                               for n, v in zip(names, rms, strict=False)], left=(0,)))
+            acf = residual_autocorrelation(res)
+            out.append(_img(plots.plot_residual_autocorrelation(
+                acf, names, float(np.median(np.diff(arr["t"]))),
+                title="residual autocorrelation (white: within the band)"),
+                "residual autocorrelation"))
+            outside = acf.fraction_outside()
+            out.append(_table(["output", "RMS residual", "lags outside the white band"],
+                              [[_with_units([n], units)[0], _num(v), f"{100 * f:.0f} %"]
+                               for n, v, f in zip(names, rms, outside, strict=False)],
+                              left=(0,)))
     return out
 
 

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from ..analysis.residuals import ResidualAutocorrelation
 from ..analysis.sweep.maps import ConvergenceMap
 from ..io.atomic import atomic_write_bytes
 from ..status import Status
@@ -29,6 +30,7 @@ __all__ = [
     "plot_fit",
     "plot_flutter",
     "plot_parameter_history",
+    "plot_residual_autocorrelation",
     "plot_residuals",
     "plot_sensitivity",
     "save_png",
@@ -129,6 +131,30 @@ def plot_residuals(t: np.ndarray, residuals: np.ndarray, names: Sequence[str], *
                 fontsize="small")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel(_time_label(units))
+    return _finish(fig, path)
+
+
+def plot_residual_autocorrelation(acf: ResidualAutocorrelation, names: Sequence[str],
+                                  dt: float, *, title: str | None = None,
+                                  path: str | os.PathLike | None = None) -> Figure:
+    """The residuals' autocorrelation against lag [s], one panel per output, with the
+    95 % band of white noise (:func:`lftid.analysis.residuals.residual_autocorrelation`)."""
+    fig, axes = _stacked(acf.rho.shape[1], title)
+    lag_s = acf.lags * float(dt)
+    outside = acf.fraction_outside()
+    for j, ax in enumerate(axes):
+        ax.vlines(lag_s, 0.0, acf.rho[:, j], color="C0", lw=1.0)
+        ax.axhline(0.0, color="0.3", lw=0.6)
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * acf.band[j], color="C3", lw=0.8, ls="--",
+                       label="95 % band of white noise" if sign > 0 else None)
+        ax.set_ylabel(f"{names[j]}")
+        ax.set_ylim(-1.05, 1.05)
+        ax.text(0.99, 0.92, f"{100 * outside[j]:.0f} % of lags outside", transform=ax.transAxes,
+                ha="right", va="top", fontsize="small")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="lower right", fontsize="small")
+    axes[-1].set_xlabel("lag [s]")
     return _finish(fig, path)
 
 
