@@ -46,6 +46,10 @@ return {
 _NO_SELENIUM = "the selenium package is not installed (pip install -e '.[test]')"
 webdriver = pytest.importorskip("selenium.webdriver", reason=_NO_SELENIUM)
 Service = pytest.importorskip("selenium.webdriver.chrome.service", reason=_NO_SELENIUM).Service
+WebDriverWait = pytest.importorskip("selenium.webdriver.support.wait",
+                                    reason=_NO_SELENIUM).WebDriverWait
+TimeoutException = pytest.importorskip("selenium.common.exceptions",
+                                       reason=_NO_SELENIUM).TimeoutException
 # at import, not in the browser fixture: the session's study fixture would run first
 _MISSING = [str(p) for p in (CHROMIUM, CHROMEDRIVER) if not p.is_file()]
 if _MISSING:
@@ -71,6 +75,13 @@ def browser(tmp_path_factory):
 def problems(driver, page: Path) -> list[str]:
     """Everything wrong with ``page`` in the browser: errors, broken images, dangling links."""
     driver.get(page.resolve().as_uri())
+    # get() may return while a large page (its PNGs inline) is still parsed on a
+    # loaded machine: wait for the load to complete, or report that it did not
+    try:
+        WebDriverWait(driver, 30).until(
+            lambda d: d.execute_script("return document.readyState") == "complete")
+    except TimeoutException:
+        pass
     seen = driver.execute_script(_PROBE)
     out = [f"console: {e['message']}" for e in driver.get_log("browser")
            if e["level"] == "SEVERE"]
