@@ -46,7 +46,8 @@ def resolved(name: str) -> dict[str, Any]:
     if HFB320_FILE in text:
         data = str(hfb320_data_path())  # FileNotFoundError: the caller skips
         text = text.replace(HFB320_FILE, data)
-        subs = {data: "{HFB320}", **subs}
+        # the configuration resolves its paths (symlinks too): both spellings
+        subs = {str(Path(data).resolve()): "{HFB320}", data: "{HFB320}", **subs}
     cfg = parse_config(text, base_dir=EXAMPLES, source=path)
     return _replace(cfg.build().config, subs)
 
