@@ -47,7 +47,16 @@ def find_gaps(t: np.ndarray, max_gap: float | str | None = "auto") -> np.ndarray
     max_gap : float, "auto" or None
         The longest sample interval that is not a gap [s]; ``"auto"``:
         :data:`GAP_FACTOR` times the median interval; ``None``: no gaps.
+
+    Raises
+    ------
+    ValueError
+        ``max_gap`` none of these, or not positive.
     """
+    if not (max_gap is None or max_gap == "auto" or (
+            isinstance(max_gap, int | float) and not isinstance(max_gap, bool) and max_gap > 0)):
+        raise ValueError(f"`max_gap` must be a positive number of seconds, 'auto' or None, "
+                         f"got {max_gap!r}.")
     dt = np.diff(t)
     if max_gap is None or dt.size == 0:
         return np.zeros(0, dtype=int)
@@ -277,10 +286,6 @@ def _as_channels(value: object, N: int, name: str) -> np.ndarray:
 
 
 def _check_gaps(t: np.ndarray, max_gap: float | str | None) -> None:
-    if not (max_gap is None or max_gap == "auto" or (
-            isinstance(max_gap, int | float) and not isinstance(max_gap, bool) and max_gap > 0)):
-        raise ValueError(f"`max_gap` must be a positive number of seconds, 'auto' or None, "
-                         f"got {max_gap!r}.")
     gaps = find_gaps(t, max_gap)
     if gaps.size:
         i = int(gaps[0])

@@ -75,11 +75,16 @@ def test_a_memory_limit_that_is_not_a_size_is_a_usage_error(tmp_path, cubic_toml
 # -- a folder in use ----------------------------------------------------------------------------
 
 
-def test_a_sweep_into_a_folder_another_sweep_holds_is_refused_naming_it(tmp_path, cubic_toml,
-                                                                        held_elsewhere):
+def _sweep_config(tmp_path, cubic_toml):
+    """A small sweep's configuration file and the folder it is run into."""
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(cubic_toml(n_samples=41, max_steps=10) + GRID)
-    out = tmp_path / "s"
+    return cfg, tmp_path / "s"
+
+
+def test_a_sweep_into_a_folder_another_sweep_holds_is_refused_naming_it(tmp_path, cubic_toml,
+                                                                        held_elsewhere):
+    cfg, out = _sweep_config(tmp_path, cubic_toml)
     proc = held_elsewhere(out)
     for args in (["sweep", cfg], ["sweep", cfg, "--force"], ["demo", "--cubic"]):
         err = one_line_error(run(*args, "--out", out))
@@ -91,9 +96,7 @@ def test_a_sweep_into_a_folder_another_sweep_holds_is_refused_naming_it(tmp_path
 
 def test_a_sweep_takes_over_the_stale_lock_of_a_killed_sweep_saying_so(tmp_path, cubic_toml,
                                                                         held_elsewhere):
-    cfg = tmp_path / "sweep.toml"
-    cfg.write_text(cubic_toml(n_samples=41, max_steps=10) + GRID)
-    out = tmp_path / "s"
+    cfg, out = _sweep_config(tmp_path, cubic_toml)
     proc = held_elsewhere(out)
     proc.kill()
     proc.wait()
@@ -130,18 +133,23 @@ def test_a_full_disk_is_one_line_naming_the_file_and_the_free_space(tmp_path, cu
 # -- absurd samples -----------------------------------------------------------------------------
 
 
+def _estimate_csv(tmp_path, monkeypatch, rows: list[str]) -> str:
+    """`lftid estimate` of the cubic damper on d.csv (rows `t,F,pos,vel`): its error line."""
+    (tmp_path / "d.csv").write_text("t,F,pos,vel\n" + "\n".join(rows) + "\n")
+    (tmp_path / "rec.toml").write_text(
+        "[model]\nbenchmark = 'cubic_damper'\n[[record]]\nfile = 'd.csv'\n"
+        "[estimate]\nguess = {k = 3.0, be = 0.8}\n")
+    monkeypatch.chdir(tmp_path)
+    return one_line_error(run("estimate", "rec.toml", "--out", tmp_path / "o"))
+
+
 @pytest.mark.parametrize("value, what", [("1e308", "absurdly large sample (1e+308)"),
                                          ("-1e200", "absurdly large sample (-1e+200)")])
 def test_a_huge_value_in_a_csv_record_names_the_file_channel_line_and_time(tmp_path, value,
                                                                            what, monkeypatch):
     rows = [f"{0.1 * i:.1f},0,{0.5 if i == 0 else 0.4},0" for i in range(6)]
     rows[3] = f"0.3,0,{value},0"
-    (tmp_path / "d.csv").write_text("t,F,pos,vel\n" + "\n".join(rows) + "\n")
-    cfg = tmp_path / "rec.toml"
-    cfg.write_text("[model]\nbenchmark = 'cubic_damper'\n[[record]]\nfile = 'd.csv'\n"
-                   "[estimate]\nguess = {k = 3.0, be = 0.8}\n")
-    monkeypatch.chdir(tmp_path)
-    err = one_line_error(run("estimate", "rec.toml", "--out", tmp_path / "o"))
+    err = _estimate_csv(tmp_path, monkeypatch, rows)
     assert f"d.csv: output 'pos' (channel 'pos') has an {what} at row 3 (line 5), t = 0.3 s" \
         in err
     assert "diverged" not in err
@@ -150,13 +158,7 @@ def test_a_huge_value_in_a_csv_record_names_the_file_channel_line_and_time(tmp_p
 def test_a_csv_record_with_a_gap_is_refused_naming_its_lines_never_integrated(tmp_path,
                                                                               monkeypatch):
     times = [0.1 * i for i in range(6)] + [30.5 + 0.1 * i for i in range(6)]
-    rows = [f"{t:.1f},0,0.5,0" for t in times]
-    (tmp_path / "d.csv").write_text("t,F,pos,vel\n" + "\n".join(rows) + "\n")
-    cfg = tmp_path / "rec.toml"
-    cfg.write_text("[model]\nbenchmark = 'cubic_damper'\n[[record]]\nfile = 'd.csv'\n"
-                   "[estimate]\nguess = {k = 3.0, be = 0.8}\n")
-    monkeypatch.chdir(tmp_path)
-    err = one_line_error(run("estimate", "rec.toml", "--out", tmp_path / "o"))
+    err = _estimate_csv(tmp_path, monkeypatch, [f"{t:.1f},0,0.5,0" for t in times])
     assert ("d.csv: the time channel 't' jumps by 30 s from t = 0.5 s at row 5 (line 7) to "
             "t = 30.5 s at row 6 (line 8)") in err
     assert "never integrated across" in err

@@ -323,3 +323,6 @@ def test_a_file_with_a_gap_is_refused_naming_its_lines_or_split_on_request(tmp_p
     assert isinstance(load_record(path, inputs=["u"], outputs=["y"], max_gap=60.0), Record)
     with pytest.raises(DataError, match=r"`gaps` must be 'error' or 'split', got 'join'"):
         load_record(path, inputs=["u"], outputs=["y"], gaps="join")
+    for bad in (-1.0, "wide"):  # never taken for "every interval is a gap"
+        with pytest.raises(DataError, match=r"`max_gap` must be a positive number of seconds"):
+            load_record(path, inputs=["u"], outputs=["y"], max_gap=bad)

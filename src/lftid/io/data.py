@@ -319,9 +319,8 @@ def load_record(path: str | os.PathLike, *, format: str | None = None,
                   interpolation=interpolation, missing=missing, units=unit_map)
     try:
         found = find_gaps(t, max_gap)
-    except (TypeError, ValueError):
-        raise DataError(f"`max_gap` must be a positive number of seconds or 'auto', got "
-                        f"{max_gap!r}.") from None
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
     if found.size and gaps == "error":
         i = int(found[0])
         raise DataError(
