@@ -7,7 +7,8 @@ moderate and severe) and white measurement noise of
 ``SHORT_PERIOD_NOISE`` on ``alpha`` and ``q``, simulated by
 :func:`lftid.simulate_realizations` (Strang-split stochastic RK4, 4 steps
 per sample; the unstable variant in closed loop, the recorded elevator
-its input). Each realization is estimated by output error,
+its input, a digital stability augmentation feeding back the measured
+alpha and q). Each realization is estimated by output error,
 ``lftid.estimate(..., weights="ml")`` from the truth 5 % high, the initial
 state known. Per parameter it prints the bias (mean estimate - truth), the
 sample standard deviation of the estimates, the mean Cramer-Rao bound (the
@@ -27,7 +28,8 @@ spreads and of their mean bounds.
 
 Usage: ``python benchmarks/bench_filter_error.py [--quick] [--runs 100]
 [--variant linear|cubic|unstable] [--plain] [--levels 0,0.003,0.01,0.03]
-[--estimators OE,FEM] [--exact 501] [--duration 10]``
+[--estimators OE,FEM] [--exact 501] [--duration 10] [--feedback measured|true]
+[--seed 2026]``
 (``--plain``: output error with ``aids="none"``, a failed run is not retried; on the unstable
 variant the automatic aids make a run at the severe level take minutes).
 """
@@ -54,7 +56,6 @@ from _cases import machine_note, say, table
 from lftid import Model, Record, estimate
 from lftid.cases.short_period import (
     SHORT_PERIOD_CUBIC_TRUE,
-    SHORT_PERIOD_GAINS,
     SHORT_PERIOD_NOISE,
     SHORT_PERIOD_TRUE,
     SHORT_PERIOD_UNSTABLE_TRUE,
@@ -120,47 +121,45 @@ ESTIMATORS: dict[str, Callable[[Model, Record, Mapping[str, float]], Fit]] = {
 }
 
 
-def records(variant: str, level: float, runs: int, seed: int = 2026, duration: float = 10.0
-            ) -> list[Record]:
+def records(variant: str, level: float, runs: int, seed: int = 2026, duration: float = 10.0,
+            feedback: str = "measured") -> list[Record]:
     """``runs`` realizations of the variant's data with process noise ``level``.
 
-    The unstable variant is flown in closed loop, its records holding the
-    elevator the airframe saw (:func:`lftid.cases.short_period.short_period_records`).
+    The unstable variant is flown in closed loop under a digital stability
+    augmentation, its records holding the elevator the airframe saw
+    (:func:`lftid.cases.short_period.short_period_records`; ``feedback``:
+    the measured or, to show why that matters, the true state fed back).
     """
+    kw = dict(feedback=feedback) if variant == "unstable" else {}
     return short_period_records(runs, variant=variant, process_noise=level,
                                 noise=SHORT_PERIOD_NOISE, seed=seed,
-                                n_samples=round(50 * duration) + 1, duration=duration)
+                                n_samples=round(50 * duration) + 1, duration=duration, **kw)
 
 
-def exact_records(level: float, runs: int, n_samples: int = 501, seed: int = 2026,
-                  closed_loop: bool = False) -> list[Record]:
-    """The linear plant sampled exactly: a cross-check of the simulator.
+def exact_records(level: float, runs: int, n_samples: int = 501, seed: int = 2026
+                  ) -> list[Record]:
+    """The open-loop linear plant sampled exactly: a cross-check of the simulator.
 
     ``x_{k+1} = Phi x_k + Gam u_k + w_k``, ``w_k ~ N(0, Qd)`` with ``Qd`` by Van
     Loan's integral and the elevator held over each sample (zero-order hold
     records): the discrete model the filter error method assumes, with no
-    integration error in the data. ``n_samples`` at 50 Hz. ``closed_loop``:
-    the unstable variant under a digital stability augmentation, ``de_k =
-    dc_k - Ka alpha_k - Kq q_k`` held over the sample, the record holding
-    ``de``.
+    integration error in the data. ``n_samples`` at 50 Hz. (The unstable
+    variant's records are made so already.)
     """
-    tr = SHORT_PERIOD_UNSTABLE_TRUE if closed_loop else SHORT_PERIOD_TRUE
+    tr = SHORT_PERIOD_TRUE
     A = np.array([[tr["Za"], 1.0], [tr["Ma"], tr["Mq"]]])
     B = np.array([tr["Zd"], tr["Md"]])
     Phi, Qd = sampled_system(A, np.diag([level, 0.0]), 0.02)
     Gam = np.linalg.solve(A, (Phi - np.eye(2)) @ B)
     t = 0.02 * np.arange(n_samples)
-    dc = short_period_input(t)
-    gain = (np.array([SHORT_PERIOD_GAINS["Ka"], SHORT_PERIOD_GAINS["Kq"]]) if closed_loop
-            else np.zeros(2))
+    u = short_period_input(t)
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(runs):
         w = rng.multivariate_normal(np.zeros(2), Qd, size=n_samples)
-        x, X, u = np.zeros(2), np.empty((n_samples, 2)), np.empty(n_samples)
+        x, X = np.zeros(2), np.empty((n_samples, 2))
         for k in range(n_samples):
             X[k] = x
-            u[k] = dc[k] - gain @ x
             x = Phi @ x + Gam * u[k] + w[k]
         y = X + rng.normal(0.0, SHORT_PERIOD_NOISE, size=(n_samples, 2))
         out.append(Record(t, u[:, None], y, inputs=["de"], outputs=["alpha", "q"],
@@ -228,13 +227,16 @@ def monte_carlo(fit: Callable[[Model, Record, Mapping[str, float]], Fit], model:
 
 def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = LEVELS,
          estimators: tuple[str, ...] = tuple(ESTIMATORS), exact: int = 0,
-         duration: float = 10.0) -> None:
-    if exact and variant == "cubic":
-        raise ValueError("--exact samples the linear plants; use --variant linear or unstable")
+         duration: float = 10.0, feedback: str = "measured", seed: int = 2026) -> None:
+    if exact and variant != "linear":
+        raise ValueError("--exact samples the open-loop linear plant (the unstable variant's "
+                         "records are sampled exactly already); use --variant linear")
     build, truth = VARIANTS[variant]
     model = build()
     names = [*truth, F_LABEL]
     data = f"sampled exactly, {exact} samples" if exact else f"{duration:g} s at 50 Hz"
+    if variant == "unstable":
+        data += f", digital loop, the {feedback} state fed back"
     say(f"Filter-error benchmark: short period ({variant}), {runs} realizations per level, "
         f"{data}, measurement noise {SHORT_PERIOD_NOISE}; guesses: the truth 5 % "
         f"high, FEM's F_alpha {F_GUESS:g}")
@@ -243,8 +245,8 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
     np.seterr(invalid="ignore", divide="ignore")  # 0/0 where an entry of F vanished
     for level in levels:
         t0 = time.process_time()
-        recs = (exact_records(level, runs, exact, closed_loop=variant == "unstable") if exact else
-                records(variant, level, runs, duration=duration))
+        recs = (exact_records(level, runs, exact, seed=seed) if exact else
+                records(variant, level, runs, seed=seed, duration=duration, feedback=feedback))
         t_sim = time.process_time() - t0
         stats = {}
         for name in estimators:
@@ -292,8 +294,16 @@ if __name__ == "__main__":
     ap.add_argument("--exact", type=int, default=0, metavar="N_SAMPLES",
                     help="the linear plant sampled exactly (Van Loan, zero-order hold), "
                          "N_SAMPLES at 50 Hz, instead of the stochastic simulation")
+    ap.add_argument("--feedback", choices=("measured", "true"), default="measured",
+                    help="--variant unstable: its augmentation feeds back the measured "
+                         "alpha, q (default) or the true state")
+    ap.add_argument("--seed", type=int, default=2026,
+                    help="seed of the realizations (default 2026: the numbers of the docs)")
     args = ap.parse_args()
+    if args.exact and args.variant != "linear":
+        ap.error("--exact samples the open-loop linear plant (the unstable variant's records "
+                 "are sampled exactly already); use --variant linear")
     if args.plain:
         OPTIONS["aids"] = "none"
     main(20 if args.quick else args.runs, args.variant, args.levels, args.estimators, args.exact,
-         args.duration)
+         args.duration, args.feedback, args.seed)

@@ -1,7 +1,8 @@
 """The short-period cases: the two model kinds against each other, the poles, the data.
 
 References: the hand-written right-hand side, the characteristic
-polynomial's roots, DOP853 for the noise-free data, the configuration layer
+polynomial's roots, DOP853 for the noise-free data (sample by sample, the
+elevator held, for the digital loop of the unstable variant), the configuration layer
 for the registry entries.
 """
 
@@ -11,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from lftid import Record, estimate, simulate
 from lftid.cases.registry import CASES
@@ -76,23 +78,71 @@ def test_noise_free_data_agree_with_an_adaptive_integrator(variant, model):
     np.testing.assert_allclose(rec.y, ref.y, atol=1e-8 * np.max(np.abs(ref.y)))
 
 
-def test_the_unstable_variant_is_flown_in_closed_loop_and_records_the_elevator():
-    rec = short_period_record(noise=None, variant="unstable")
-    t = rec.t
-    cmd = Record(t, short_period_input(t), inputs=["dc"])
-    ref = simulate(stabilised_short_period(), SHORT_PERIOD_UNSTABLE_TRUE, SHORT_PERIOD_X0, cmd,
-                   integrator="DOP853")
-    np.testing.assert_allclose(rec.y, ref.y[:, :2], atol=1e-8 * np.max(np.abs(ref.y)))
-    # the recorded elevator is the command less the feedback
+def _held_response(t: np.ndarray, de: np.ndarray) -> np.ndarray:
+    """The unstable airframe's states on the elevator held over each sample, by DOP853."""
+    p = SHORT_PERIOD_UNSTABLE_TRUE
+    A = np.array([[p["Za"], 1.0], [p["Ma"], p["Mq"]]])
+    B = np.array([p["Zd"], p["Md"]])
+    X = np.zeros((t.size, 2))
+    for k in range(t.size - 1):
+        sol = solve_ivp(lambda _t, z, u=de[k]: A @ z + B * u, (t[k], t[k + 1]), X[k],
+                        method="DOP853", rtol=1e-12, atol=1e-14)
+        X[k + 1] = sol.y[:, -1]
+    return X
+
+
+def _fed_back(t: np.ndarray, signal: np.ndarray) -> np.ndarray:
+    """The augmentation's elevator for the fed-back ``alpha, q`` signal (N, 2)."""
     g = SHORT_PERIOD_GAINS
-    de = short_period_input(t) - g["Ka"] * ref.y[:, 0] - g["Kq"] * ref.y[:, 1]
-    np.testing.assert_allclose(rec.u[:, 0], de, atol=1e-8)
+    return short_period_input(t) - g["Ka"] * signal[:, 0] - g["Kq"] * signal[:, 1]
+
+
+def test_the_unstable_variant_is_flown_in_a_digital_loop_and_records_the_elevator():
+    rec = short_period_record(noise=None, variant="unstable")
+    t, de = rec.t, rec.u[:, 0]
+    assert rec.interpolation == "zoh"
+    # the airframe's response to the recorded elevator is the record ...
+    X = _held_response(t, de)
+    np.testing.assert_allclose(rec.y, X, atol=1e-9 * np.max(np.abs(X)))
+    # ... and that elevator is the command less the feedback
+    np.testing.assert_allclose(de, _fed_back(t, X), atol=1e-12)
     assert np.max(np.abs(rec.y[:, 0])) < 0.05  # bounded: the loop holds the airframe
     # the closed loop is stable though the airframe is not
+    g = SHORT_PERIOD_GAINS
     A = np.array([[-1.4, 1.0], [4.0, -1.8]])
     B = np.array([[-0.12], [-9.0]])
     K = np.array([[g["Ka"], g["Kq"]]])
     assert np.max(np.linalg.eigvals(A).real) > 0 > np.max(np.linalg.eigvals(A - B @ K).real)
+
+
+def test_the_continuous_stabilised_model_is_the_digital_loops_limit():
+    # a first-order hold error: the held elevator lags the continuous one by h/2
+    err = []
+    for n in (1001, 4001):
+        rec = short_period_record(noise=None, variant="unstable", n_samples=n)
+        cmd = Record(rec.t, short_period_input(rec.t), inputs=["dc"])
+        ref = simulate(stabilised_short_period(), SHORT_PERIOD_UNSTABLE_TRUE, SHORT_PERIOD_X0,
+                       cmd, integrator="DOP853")
+        err.append(np.max(np.abs(rec.y - ref.y[:, :2])) / np.max(np.abs(ref.y[:, :2])))
+    assert err[1] < 0.05 and err[0] / err[1] == pytest.approx(4.0, rel=0.1)
+
+
+def test_the_digital_loop_feeds_back_the_measurements_not_the_state():
+    meas = short_period_record(variant="unstable", seed=5)
+    true = short_period_records(1, variant="unstable", seed=5, feedback="true")[0]
+    t = meas.t
+    # the sensors' signals, noise and all, are what the measured loop feeds back
+    np.testing.assert_allclose(meas.u[:, 0], _fed_back(t, meas.y), atol=1e-12)
+    X = _held_response(t, true.u[:, 0])
+    np.testing.assert_allclose(true.u[:, 0], _fed_back(t, X), atol=1e-9)
+    # the same noise draws in both: only what is fed back differs
+    Xm = _held_response(t, meas.u[:, 0])
+    np.testing.assert_allclose(meas.y - Xm, true.y - X, atol=1e-9)
+    assert np.std((meas.y - Xm)[:, 0]) == pytest.approx(1e-3, rel=0.15)
+    with pytest.raises(ValueError, match="feedback"):
+        short_period_records(1, variant="unstable", feedback="sensor")
+    with pytest.raises(ValueError, match="feedback"):
+        short_period_records(1, variant="linear", feedback="true")
 
 
 def test_the_cubic_variant_reaches_where_its_cubic_term_matters():

@@ -24,16 +24,19 @@ Three variants:
   peak of about 0.1 rad the cubic moment is a fifth of the linear one;
 * :func:`short_period` with :data:`SHORT_PERIOD_UNSTABLE_TRUE`: statically
   unstable (``Ma = +4 1/s^2 > Za Mq``), a real pole at ``+0.41 1/s``
-  (doubling in 1.7 s). Its data are flown in closed loop
-  (:func:`stabilised_short_period`), the record holding the elevator the
-  airframe saw; output error simulates the open-loop model on it.
+  (doubling in 1.7 s). Its data are flown in closed loop under a digital
+  stability augmentation that feeds back the measured ``alpha`` and ``q``
+  (:func:`stabilised_short_period` is its continuous counterpart), the
+  record holding the elevator the airframe saw; output error simulates
+  the open-loop model on it.
 
 The data (:func:`short_period_record`): a Schroeder multisine on the
 elevator (the pilot's command for the unstable variant), 0.1-1.5 Hz, RMS
 0.02 rad (1.1 deg; 0.06 rad for the cubic variant), 10 s at 50 Hz,
 simulated with process noise by
-:func:`lftid.simulate_noise.simulate_realizations` and white measurement
-noise of :data:`SHORT_PERIOD_NOISE`.
+:func:`lftid.simulate_noise.simulate_realizations` (the unstable variant,
+a linear plant in a sampled loop: exactly, at the samples) and white
+measurement noise of :data:`SHORT_PERIOD_NOISE`.
 """
 
 from __future__ import annotations
@@ -41,7 +44,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from scipy.linalg import expm
 
+from ..estimation.filter_error.gain import sampled_system
 from ..models.lft import LFTModel
 from ..models.nonlinear import Cubic
 from ..models.parametric import AffineMatrix
@@ -147,10 +152,13 @@ def short_period_input(t: np.ndarray, amplitude: float = _AMPLITUDE) -> np.ndarr
 def stabilised_short_period(gains: Mapping[str, float] | None = None) -> StateSpaceModel:
     """The short-period model in closed loop, ``de = dc - Ka alpha - Kq q``.
 
-    The experiment on the unstable airframe: the pilot's command ``dc``
-    [rad] is the input, a stability augmentation feeds back ``alpha`` and
-    ``q`` (gains :data:`SHORT_PERIOD_GAINS`, fixed), and the elevator ``de``
-    the airframe sees is an output, recorded as the identification input.
+    The unstable airframe under a continuous stability augmentation of the
+    true state: the pilot's command ``dc`` [rad] is the input, ``alpha`` and
+    ``q`` are fed back (gains :data:`SHORT_PERIOD_GAINS`, fixed), and the
+    elevator ``de`` the airframe sees is an output. The case's records come
+    from the digital loop of :func:`short_period_records`, which feeds back
+    the measurements instead; this model is its noise-free continuous
+    counterpart (the two agree to first order in the sample interval).
 
     Returns
     -------
@@ -171,41 +179,89 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
                          process_noise: float = 0.0,
                          noise: float | Sequence[float] | None = SHORT_PERIOD_NOISE,
                          seed: int | None = 0, n_samples: int = 501, duration: float = 10.0,
-                         params: Mapping[str, float] | None = None) -> list[Record]:
+                         params: Mapping[str, float] | None = None,
+                         feedback: str = "measured") -> list[Record]:
     """Independent simulated records of a variant (:func:`short_period_record`).
 
     Record ``i`` is realization ``i`` of
     :func:`~lftid.simulate_noise.simulate_realizations`: the same whatever
     ``n_records``. A realization whose state became non-finite is left out.
+    ``feedback`` (unstable variant): what its stability augmentation feeds
+    back, the measured ``alpha`` and ``q`` (``"measured"``) or, to show why
+    that matters, the true state (``"true"``; see
+    :func:`_digital_loop_records`).
     """
     if variant not in _VARIANTS:
         raise ValueError(f"unknown short-period `variant` {variant!r}; choose one of "
                          f"{_VARIANTS}.")
     truth = {"linear": SHORT_PERIOD_TRUE, "cubic": SHORT_PERIOD_CUBIC_TRUE,
              "unstable": SHORT_PERIOD_UNSTABLE_TRUE}[variant]
-    closed = variant == "unstable"
-    model = (short_period_cubic() if variant == "cubic" else
-             stabilised_short_period() if closed else short_period())
     t = np.linspace(0.0, float(duration), int(n_samples))
-    amplitude = _AMPLITUDE_CUBIC if variant == "cubic" else _AMPLITUDE
     units = {"de": "rad", "alpha": "rad", "q": "rad/s"}
-    rec = Record(t, short_period_input(t, amplitude), inputs=["dc" if closed else "de"],
-                 units={**units, "dc": "rad"}, name=f"short period ({variant})")
-    meas = None
-    if noise is not None and np.any(np.asarray(noise, dtype=float) != 0.0):
-        sd = np.broadcast_to(np.asarray(noise, dtype=float), (2,))
-        meas = np.concatenate([sd, [0.0]]) if closed else sd  # de: recorded exactly
+    name = f"short period ({variant})"
+    sd = np.zeros(2) if noise is None else np.broadcast_to(np.asarray(noise, dtype=float), (2,))
+    if variant == "unstable":
+        return _digital_loop_records(n_records, dict(params or truth), t, float(process_noise),
+                                     sd, seed, feedback, units, name)
+    if feedback != "measured":
+        raise ValueError("`feedback` applies to the unstable variant (the others fly open loop).")
+    model = short_period_cubic() if variant == "cubic" else short_period()
+    amplitude = _AMPLITUDE_CUBIC if variant == "cubic" else _AMPLITUDE
+    rec = Record(t, short_period_input(t, amplitude), inputs=["de"], units=units, name=name)
     sims = simulate_realizations(model, dict(params or truth), SHORT_PERIOD_X0, rec,
                                  process_noise={"alpha": float(process_noise)},
-                                 measurement_noise=meas, n_realizations=n_records, seed=seed,
-                                 refine=_REFINE)
+                                 measurement_noise=sd if np.any(sd != 0.0) else None,
+                                 n_realizations=n_records, seed=seed, refine=_REFINE)
+    return [sim.to_record() for sim in sims if sim.success]
+
+
+def _digital_loop_records(n_records: int, params: Mapping[str, float], t: np.ndarray,
+                          process_noise: float, noise: np.ndarray, seed: int | None,
+                          feedback: str, units: Mapping[str, str], name: str) -> list[Record]:
+    """The unstable variant flown with a digital stability augmentation.
+
+    At each sample the flight control computer reads the sensors (``alpha``
+    and ``q`` with their measurement noise) and holds
+    ``de_k = dc_k - Ka y_alpha,k - Kq y_q,k`` until the next one. The plant is
+    linear, so it is sampled exactly: ``x_{k+1} = Phi x_k + Gam de_k + w_k``
+    with ``Phi = expm(A h)``, ``Gam`` the held input's integral and ``w_k ~
+    N(0, Qd)``, ``Qd`` by Van Loan's integral, the discrete model the filter
+    error method assumes. The record holds ``de``, held between samples.
+
+    What is fed back matters to an estimator that treats ``de`` as a known
+    input: the sensors' signals are in the data, the true state is not. An
+    elevator computed from the true state (``feedback="true"``, which no
+    real system can do) carries information on the state that the
+    measurements lack, and its correlation with the filter's innovations
+    biases every estimate that takes it as given, by an amount that does not
+    shrink with the record (measured: docs/filter-error.md).
+    """
+    if feedback not in ("measured", "true"):
+        raise ValueError(f"`feedback` must be 'measured' or 'true', got {feedback!r}.")
+    h = float(t[1] - t[0])
+    A = np.array([[params["Za"], 1.0], [params["Ma"], params["Mq"]]])
+    B = np.array([params["Zd"], params["Md"]])
+    Phi, Qd = sampled_system(A, np.diag([process_noise, 0.0]), h)
+    aug = np.zeros((3, 3))  # expm([[A, B], [0, 0]] h) holds Gam = int_0^h expm(A s) ds B
+    aug[:2, :2], aug[:2, 2] = A, B
+    Gam = expm(aug * h)[:2, 2]
+    lam, vec = np.linalg.eigh(Qd)
+    root = vec * np.sqrt(np.clip(lam, 0.0, None))  # Qd = root root'
+    gain = np.array([SHORT_PERIOD_GAINS["Ka"], SHORT_PERIOD_GAINS["Kq"]])
+    dc = short_period_input(t)
+    x0 = np.array([SHORT_PERIOD_X0["alpha"], SHORT_PERIOD_X0["q"]])
+    rng = np.random.default_rng(seed)
     out = []
-    for sim in (s for s in sims if s.success):
-        if closed:  # the elevator the airframe saw is the identification input
-            out.append(Record(t, sim.z[:, 2], sim.z[:, :2], inputs=["de"],
-                              outputs=["alpha", "q"], units=units, name=rec.name))
-        else:
-            out.append(sim.to_record())
+    for _ in range(n_records):
+        w = rng.standard_normal((t.size, 2)) @ root.T
+        v = rng.standard_normal((t.size, 2)) * noise
+        x, X, de = x0.copy(), np.empty((t.size, 2)), np.empty(t.size)
+        for k in range(t.size):
+            X[k] = x
+            de[k] = dc[k] - gain @ (x + v[k] if feedback == "measured" else x)
+            x = Phi @ x + Gam * de[k] + w[k]
+        out.append(Record(t, de[:, None], X + v, inputs=["de"], outputs=["alpha", "q"],
+                          units=units, name=name, interpolation="zoh"))
     return out
 
 
@@ -216,11 +272,12 @@ def short_period_record(noise: float | Sequence[float] | None = SHORT_PERIOD_NOI
     """Simulated measurements of a short-period variant with process noise on ``alpha'``.
 
     The linear and cubic variants are flown open loop on the elevator
-    multisine; the unstable one in closed loop
-    (:func:`stabilised_short_period`, the multisine as the pilot's command),
-    its record holding the elevator deflection the airframe saw as the
-    input ``de``: the data stay bounded, the open-loop model driven by them
-    does not.
+    multisine; the unstable one in closed loop, a digital stability
+    augmentation holding ``de = dc - Ka alpha_m - Kq q_m`` over each sample
+    from the measured ``alpha_m, q_m`` (the multisine as the pilot's command
+    ``dc``), its record holding the elevator deflection the airframe saw as
+    the input ``de``: the data stay bounded, the open-loop model driven by
+    them does not.
 
     Parameters
     ----------
@@ -241,8 +298,8 @@ def short_period_record(noise: float | Sequence[float] | None = SHORT_PERIOD_NOI
     Returns
     -------
     Record
-        Input ``de`` [rad], linear between samples; outputs ``alpha``
-        [rad], ``q`` [rad/s].
+        Input ``de`` [rad], linear between samples (held over each sample
+        for the unstable variant); outputs ``alpha`` [rad], ``q`` [rad/s].
 
     Raises
     ------

@@ -39,7 +39,7 @@ import numpy as np
 from .result import Flag
 
 __all__ = ["COLOURED_CONVENTIONS", "Uncertainty", "coloured_convention", "cramer_rao",
-           "noise_covariance", "not_identifiable"]
+           "noise_covariance", "not_identifiable", "uncertainty_from"]
 
 #: The conventions of the coloured-residual correction (the module's docstring).
 COLOURED_CONVENTIONS = ("morelli-klein", "sidpac")
@@ -247,7 +247,23 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
             else:  # Rvv(-k) = Rvv(k)': the transpose of the +k term
                 F += term + term.T
     Vinv = np.linalg.pinv(V)
-    P = Vinv @ F @ Vinv
+    return uncertainty_from(labels, values, V, Vinv @ F @ Vinv, R, convention,
+                            relative_threshold=relative_threshold,
+                            correlation_threshold=correlation_threshold)
+
+
+def uncertainty_from(labels: Sequence[str], values: np.ndarray, V: np.ndarray, P: np.ndarray,
+                     R: np.ndarray, convention: str | None = None, *,
+                     relative_threshold: float = 0.1,
+                     correlation_threshold: float = 0.95) -> Uncertainty:
+    """The :class:`Uncertainty` of a covariance ``P`` formed from the information ``V``.
+
+    ``V`` (c, c) decides which components are not identifiable (their
+    standard errors infinite, flagged); ``P`` (c, c) gives the standard
+    errors and correlations of the rest, flagged as :func:`cramer_rao`
+    describes. ``R`` is the noise covariance reported with them.
+    """
+    c = len(labels)
     P = 0.5 * (P + P.T)
     se = np.sqrt(np.clip(np.diag(P), 0.0, None))
     blind, rank = not_identifiable(V)

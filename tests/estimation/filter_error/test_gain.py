@@ -77,6 +77,27 @@ def test_gain_derivative_matches_central_differences_of_the_riccati_solution():
     np.testing.assert_allclose(exact, fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
 
 
+def test_gain_derivative_along_the_innovation_covariance_matches_central_differences():
+    A, C, F, Rm = _plant()
+    R = _kalman_loop(expm(A * DT), C, _qd_by_quadrature(A, F, DT), Rm)[2]
+    dR = np.array([[2e-5, -1e-5], [-1e-5, 5e-5]])
+    dA = np.array([[0.1, 0.0, 0.0], [0.3, -0.2, 0.0], [0.0, 0.1, 0.05]])
+
+    def K_at(e, with_a=False):
+        return steady_gain(A + (e * dA if with_a else 0.0), C, F, R + e * dR, DT).K
+
+    eps = 1e-3
+    g = steady_gain(A, C, F, R, DT)
+    fd = (K_at(eps) - K_at(-eps)) / (2 * eps)
+    np.testing.assert_allclose(g.derivative(np.zeros_like(A), np.zeros_like(C),
+                                            np.zeros((3, 3)), dR),
+                               fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
+    # with a change of A too: the two parts add
+    fd2 = (K_at(eps, True) - K_at(-eps, True)) / (2 * eps)
+    np.testing.assert_allclose(g.derivative(dA, np.zeros_like(C), np.zeros((3, 3)), dR), fd2,
+                               rtol=1e-5, atol=1e-8 * np.abs(fd2).max())
+
+
 def test_zero_process_noise_gives_a_zero_gain_and_zero_derivatives():
     A, C, _, _ = _plant()
     g = steady_gain(A, C, np.zeros((3, 3)), np.eye(2), DT)

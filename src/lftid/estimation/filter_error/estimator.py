@@ -56,11 +56,12 @@ from ...models.base import Model
 from ...numerics.threads import one_blas_thread
 from ...record import Record
 from ...status import Status
-from ..covariance import cramer_rao
+from ..covariance import cramer_rao, uncertainty_from
 from ..lstsq import SingularInformationError, solve_step
 from ..procedures import get_procedure
 from ..records import as_records, outputs_for
 from ..result import Estimate, StepRecord
+from .bounds import information_with_r_estimated
 from .gain import GainError
 from .noise import compensate, noise_structure
 from .predictor import FilterRun, innovation_cost, innovation_covariance
@@ -234,8 +235,10 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
     Estimate
         ``process_noise`` holds ``F``'s estimated entries by label,
         ``noise_covariance`` ``R``, ``fitted`` the predicted outputs; the
-        standard errors are Cramer-Rao bounds of the innovation form,
-        ``(sum dnu' R^-1 dnu)^-1``. ``cost`` is ``J/N``.
+        standard errors are Cramer-Rao bounds of the innovation form:
+        ``(sum dnu' R^-1 dnu)^-1`` with ``R`` fixed, and with ``R``
+        estimated the inverse of that information less the share ``R``'s
+        own estimation takes (:mod:`.bounds`). ``cost`` is ``J/N``.
 
     Raises
     ------
@@ -381,12 +384,17 @@ def _result(s: _Setup, pt: _Point, R: np.ndarray, runs: list[FilterRun], status:
     refs = [r.x_pred for r in runs]
     try:
         g, dK, _ = _gain(s, refs, pt, R, derivatives=True)
-        sens = _runs(s, pt, g, dK)
-        L = np.linalg.inv(np.linalg.cholesky(R))
-        # whitened by R: the sandwich of cramer_rao is then (sum dnu' R^-1 dnu)^-1
-        unc = cramer_rao(labels, values, [np.einsum("ij,njc->nic", L, r.dnu) for r in sens],
-                         [r.nu @ L.T for r in sens], [np.ones_like(r.nu, dtype=bool)
-                                                      for r in sens], None)
+        if structure == "fixed":
+            sens = _runs(s, pt, g, dK)
+            L = np.linalg.inv(np.linalg.cholesky(R))
+            # whitened by R: the sandwich of cramer_rao is then (sum dnu' R^-1 dnu)^-1
+            unc = cramer_rao(labels, values, [np.einsum("ij,njc->nic", L, r.dnu)
+                                              for r in sens],
+                             [r.nu @ L.T for r in sens], [np.ones_like(r.nu, dtype=bool)
+                                                          for r in sens], None)
+        else:  # R estimated too: its share of the information is not the unknowns'
+            V = information_with_r_estimated(s, pt, g, dK, R, _structure(structure, pt))
+            unc = uncertainty_from(labels, values, V, np.linalg.pinv(V), R)
         cov, se, corr, flags = unc.covariance, unc.standard_errors, unc.correlation, unc.flags
         gain = g.K
         kc = np.diag(g.KC)

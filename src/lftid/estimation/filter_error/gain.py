@@ -110,13 +110,16 @@ class Gain:
         """``G G' = R - C P C'``, the measurement-noise covariance the gain implies."""
         return self.R - self.C @ self.P @ self.C.T
 
-    def derivative(self, dA: np.ndarray, dC: np.ndarray, dFF: np.ndarray) -> np.ndarray:
-        """``dK`` (n, r) for changes ``dA`` (n, n), ``dC`` (r, n), ``d(F F')`` (n, n), R fixed.
+    def derivative(self, dA: np.ndarray, dC: np.ndarray, dFF: np.ndarray,
+                   dR: np.ndarray | None = None) -> np.ndarray:
+        """``dK`` (n, r) for changes ``dA`` (n, n), ``dC`` (r, n), ``d(F F')``, ``dR`` (r, r).
 
-        The exact derivative of (1): ``L(dP) = -dG`` with the Newton operator ``L``.
+        The exact derivative of (1): ``L(dP) = -dG`` with the Newton operator
+        ``L``. ``dR`` (default none: ``R`` fixed) enters (1) through
+        ``d(R^-1) = -R^-1 dR R^-1`` and the gain through ``K = P C' R^-1``.
         """
         n = self.A.shape[0]
-        if self._lu is None:  # F = 0: K = 0 whatever A and C
+        if self._lu is None:  # F = 0: K = 0 whatever A, C and R
             dQd = _van_loan_derivative(self, dA, dFF)[1]
             if not np.any(dQd):
                 return np.zeros_like(self.K)
@@ -127,9 +130,12 @@ class Gain:
         Pf = P - P @ C.T @ Ri @ C @ P
         dM = P @ dC.T @ Ri @ C @ P
         dG = dPhi @ Pf @ Phi.T + Phi @ Pf @ dPhi.T - Phi @ (dM + dM.T) @ Phi.T + dQd
+        dRi = np.zeros_like(Ri) if dR is None else -Ri @ dR @ Ri
+        if dR is not None:
+            dG -= Phi @ P @ C.T @ dRi @ C @ P @ Phi.T
         dP = lu_solve(self._lu, -dG.reshape(-1, order="F")).reshape(n, n, order="F")
         dP = 0.5 * (dP + dP.T)
-        return (dP @ C.T + P @ dC.T) @ Ri
+        return (dP @ C.T + P @ dC.T) @ Ri + P @ C.T @ dRi
 
 
 def sampled_system(A: np.ndarray, F: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
