@@ -29,7 +29,7 @@ spreads and of their mean bounds.
 Usage: ``python benchmarks/bench_filter_error.py [--quick] [--runs 100]
 [--variant linear|cubic|unstable] [--plain] [--levels 0,0.003,0.01,0.03]
 [--estimators OE,FEM] [--exact 501] [--duration 10] [--feedback measured|true]
-[--seed 2026]``
+[--refine 4] [--noise-at-samples] [--seed 2026]``
 (``--plain``: output error with ``aids="none"``, a failed run is not retried; on the unstable
 variant the automatic aids make a run at the severe level take minutes).
 """
@@ -122,15 +122,19 @@ ESTIMATORS: dict[str, Callable[[Model, Record, Mapping[str, float]], Fit]] = {
 
 
 def records(variant: str, level: float, runs: int, seed: int = 2026, duration: float = 10.0,
-            feedback: str = "measured") -> list[Record]:
+            feedback: str = "measured", refine: int = 4, at_samples: bool = False
+            ) -> list[Record]:
     """``runs`` realizations of the variant's data with process noise ``level``.
 
     The unstable variant is flown in closed loop under a digital stability
     augmentation, its records holding the elevator the airframe saw
     (:func:`lftid.cases.short_period.short_period_records`; ``feedback``:
     the measured or, to show why that matters, the true state fed back).
+    ``refine``: the stochastic RK4 steps per sample of the open-loop variants;
+    ``at_samples``: their process noise added at the samples only.
     """
-    kw = dict(feedback=feedback) if variant == "unstable" else {}
+    kw = dict(feedback=feedback) if variant == "unstable" else dict(
+        refine=refine, noise_at_samples=at_samples)
     return short_period_records(runs, variant=variant, process_noise=level,
                                 noise=SHORT_PERIOD_NOISE, seed=seed,
                                 n_samples=round(50 * duration) + 1, duration=duration, **kw)
@@ -227,7 +231,8 @@ def monte_carlo(fit: Callable[[Model, Record, Mapping[str, float]], Fit], model:
 
 def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = LEVELS,
          estimators: tuple[str, ...] = tuple(ESTIMATORS), exact: int = 0,
-         duration: float = 10.0, feedback: str = "measured", seed: int = 2026) -> None:
+         duration: float = 10.0, feedback: str = "measured", seed: int = 2026,
+         refine: int = 4, at_samples: bool = False) -> None:
     if exact and variant != "linear":
         raise ValueError("--exact samples the open-loop linear plant (the unstable variant's "
                          "records are sampled exactly already); use --variant linear")
@@ -237,6 +242,10 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
     data = f"sampled exactly, {exact} samples" if exact else f"{duration:g} s at 50 Hz"
     if variant == "unstable":
         data += f", digital loop, the {feedback} state fed back"
+    elif not exact:
+        data += f", {refine} simulation steps per sample"
+        if at_samples:
+            data += ", the process noise added at the samples"
     say(f"Filter-error benchmark: short period ({variant}), {runs} realizations per level, "
         f"{data}, measurement noise {SHORT_PERIOD_NOISE}; guesses: the truth 5 % "
         f"high, FEM's F_alpha {F_GUESS:g}")
@@ -246,7 +255,8 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
     for level in levels:
         t0 = time.process_time()
         recs = (exact_records(level, runs, exact, seed=seed) if exact else
-                records(variant, level, runs, seed=seed, duration=duration, feedback=feedback))
+                records(variant, level, runs, seed=seed, duration=duration, feedback=feedback,
+                        refine=refine, at_samples=at_samples))
         t_sim = time.process_time() - t0
         stats = {}
         for name in estimators:
@@ -299,11 +309,24 @@ if __name__ == "__main__":
                          "alpha, q (default) or the true state")
     ap.add_argument("--seed", type=int, default=2026,
                     help="seed of the realizations (default 2026: the numbers of the docs)")
+    ap.add_argument("--refine", type=int, default=4,
+                    help="stochastic RK4 steps per sample of the open-loop simulation "
+                         "(default 4: the numbers of the docs)")
+    ap.add_argument("--noise-at-samples", action="store_true",
+                    help="open-loop variants: the process noise added at the samples only "
+                         "(x_{k+1} = the noise-free motion over the interval + w_k), not "
+                         "white within each interval")
     args = ap.parse_args()
+    if args.refine < 1 or (args.refine != 4 and args.variant == "unstable"):
+        ap.error("--refine must be a positive integer and applies to the open-loop variants "
+                 "(the unstable one is sampled exactly)")
+    if args.noise_at_samples and (args.variant == "unstable" or args.exact):
+        ap.error("--noise-at-samples applies to the open-loop simulation (not --exact, not "
+                 "the unstable variant)")
     if args.exact and args.variant != "linear":
         ap.error("--exact samples the open-loop linear plant (the unstable variant's records "
                  "are sampled exactly already); use --variant linear")
     if args.plain:
         OPTIONS["aids"] = "none"
     main(20 if args.quick else args.runs, args.variant, args.levels, args.estimators, args.exact,
-         args.duration, args.feedback, args.seed)
+         args.duration, args.feedback, args.seed, args.refine, args.noise_at_samples)

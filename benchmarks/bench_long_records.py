@@ -2,13 +2,16 @@
 
 The cubic damper (:mod:`lftid.cases.cubic_damper`, ``F = 2 sin(1.3 t)``,
 20 samples per second, the default ``refine = 4``) from the README's
-guesses, with the default aids. Each length is run three times in the
+guesses, with the default aids. Each length is run four times in the
 same process, so that the ratios are of the same machine and load: as the
 package runs it (the linear model of a step formed a chunk of
 :data:`~lftid.estimation.sensitivity.CHUNK_STEPS` steps at a time, the
 propagation of this 2-state model by loops,
-:data:`~lftid.estimation.propagate.SMALL_LOOPS`); with the propagation's
-products as BLAS calls (the kernel before the loops); and with the whole
+:data:`~lftid.estimation.propagate.SMALL_LOOPS`, compiled for its sizes
+from :data:`~lftid.estimation.sensitivity.SIZED_FROM` steps on); with the
+loops that read the sizes from the arrays (the kernel before the sized
+one); with the propagation's products as BLAS calls (the kernel before
+the loops); and with the whole
 record as one chunk (the behaviour before chunks: every evaluation point's
 coefficients held at once). All must reach the same estimates.
 
@@ -61,10 +64,13 @@ def _record(n: int) -> Record:
                     integrator="RK4").to_record()
 
 
-def _run(rec: Record, chunk: int | None, loops: bool = True) -> tuple[float, float, dict]:
-    saved = sensitivity.CHUNK_STEPS
+def _run(rec: Record, chunk: int | None, loops: bool = True, sized_from: int | None = None
+         ) -> tuple[float, float, dict]:
+    saved, saved_sized = sensitivity.CHUNK_STEPS, sensitivity.SIZED_FROM
     if chunk is not None:
         sensitivity.CHUNK_STEPS = chunk
+    if sized_from is not None:
+        sensitivity.SIZED_FROM = sized_from
     propagate.SMALL_LOOPS = loops
     tracemalloc.start()
     try:
@@ -74,7 +80,7 @@ def _run(rec: Record, chunk: int | None, loops: bool = True) -> tuple[float, flo
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-        sensitivity.CHUNK_STEPS = saved
+        sensitivity.CHUNK_STEPS, sensitivity.SIZED_FROM = saved, saved_sized
         propagate.SMALL_LOOPS = True
     if not est.converged:
         raise SystemExit(f"{rec.n_samples} samples: {est.status}: {est.message}")
@@ -90,21 +96,29 @@ def main() -> None:
     say(machine_note())
     _run(_record(2_000), None)  # compile and warm the caches
     _run(_record(2_000), None, loops=False)
+    t0 = time.process_time()
+    _run(_record(2_000), None, sized_from=0)  # the loops compiled for the sizes
+    say(f"the propagation compiled for this model's sizes: {time.process_time() - t0:.1f} s "
+        f"of CPU (a 2 000-sample estimation included; from numba's disk cache after the "
+        f"first run); used from {sensitivity.SIZED_FROM:,} integration steps")
     rows = []
     for n in lengths:
         rec = _record(n)
         t_c, m_c, p_c = _run(rec, None)
+        t_g, _m_g, p_g = _run(rec, None, sized_from=10**15)
         t_b, _m_b, p_b = _run(rec, None, loops=False)
         t_w, m_w, p_w = _run(rec, 10**12)
-        for what, p in (("BLAS-kernel", p_b), ("whole", p_w)):
+        for what, p in (("generic-loops", p_g), ("BLAS-kernel", p_b), ("whole", p_w)):
             same = max(abs(p_c[k] / p[k] - 1.0) for k in p_c)
             if same > 1e-10:
                 raise SystemExit(f"{n} samples: chunked and {what} estimates differ by "
                                  f"{same:.1e}")
-        rows.append([f"{n:,}", f"{t_c:.2f}", f"{t_b:.2f}", f"{t_b / t_c:.2f}", f"{t_w:.2f}",
+        rows.append([f"{n:,}", f"{t_c:.2f}", f"{t_g:.2f}", f"{t_g / t_c:.2f}", f"{t_b:.2f}",
+                     f"{t_b / t_c:.2f}", f"{t_w:.2f}",
                      f"{t_w / t_c:.2f}", f"{m_c / 2**20:.0f}", f"{m_w / 2**20:.0f}",
                      f"{m_w / m_c:.2f}"])
-    say(table(rows, ["samples", "time [s]", "BLAS kernel [s]", "ratio", "one chunk [s]",
+    say(table(rows, ["samples", "time [s]", "generic loops [s]", "ratio", "BLAS kernel [s]",
+                     "ratio", "one chunk [s]",
                      "ratio", "peak [MiB]", "one chunk [MiB]", "ratio"]))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     say(f"max resident set of the process: {rss:.0f} MiB")

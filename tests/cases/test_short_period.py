@@ -30,6 +30,7 @@ from lftid.cases.short_period import (
     stabilised_short_period,
 )
 from lftid.config import load_config
+from lftid.estimation.filter_error.gain import sampled_system
 
 rng = np.random.default_rng(0)
 X = rng.normal(scale=0.1, size=(20, 2))
@@ -163,6 +164,34 @@ def test_records_are_realizations_the_same_whatever_their_number():
     three = short_period_records(3, process_noise=0.01, seed=6)
     np.testing.assert_array_equal(one[0].y, three[0].y)
     assert len(three) == 3 and not np.allclose(three[0].y, three[1].y)
+
+
+@pytest.mark.parametrize("variant, model, truth", [
+    ("linear", short_period(), SHORT_PERIOD_TRUE),
+    ("cubic", short_period_cubic(), SHORT_PERIOD_CUBIC_TRUE)])
+def test_noise_at_samples_without_noise_is_the_fixed_grid_simulation(variant, model, truth):
+    rec = short_period_records(1, variant=variant, noise=None, noise_at_samples=True,
+                               n_samples=301, duration=6.0)[0]
+    sim = simulate(model, truth, SHORT_PERIOD_X0, rec, integrator="RK4", refine=4)
+    np.testing.assert_allclose(rec.y, sim.y, rtol=0, atol=1e-13)
+
+
+def test_noise_at_samples_has_the_van_loan_covariance_and_no_other():
+    # linear plant: the state's departure e from the noise-free run obeys
+    # e_{k+1} = Phi e_k + w_k with Phi the RK4 map of 4 steps of h/4
+    kw = dict(variant="linear", noise=None, n_samples=20001, duration=400.0,
+              noise_at_samples=True)
+    clean = short_period_records(1, **kw)[0].y
+    e = short_period_records(1, process_noise=0.03, seed=4, **kw)[0].y - clean
+    p = SHORT_PERIOD_TRUE
+    A = np.array([[p["Za"], 1.0], [p["Ma"], p["Mq"]]])
+    Ah = A * 0.02 / 4
+    step = np.eye(2) + Ah + Ah @ Ah / 2 + Ah @ Ah @ Ah / 6 + Ah @ Ah @ Ah @ Ah / 24
+    w = e[1:] - e[:-1] @ np.linalg.matrix_power(step, 4).T
+    Qd = sampled_system(A, np.diag([0.03, 0.0]), 0.02)[1]
+    # 20 000 draws: the sample covariance within a few of its standard errors (~1 %)
+    np.testing.assert_allclose(w.T @ w / w.shape[0], Qd, rtol=0.04, atol=0.04 * Qd[0, 0])
+    assert abs(np.mean(w[:, 0])) < 4 * math.sqrt(Qd[0, 0] / w.shape[0])
 
 
 def test_process_noise_moves_the_data_and_the_seed_repeats_it():

@@ -33,6 +33,7 @@ from lftid.numerics.linear_rk4_batch import (
     rk4_linear_shared_kernel,
     rk4_linear_small_kernel,
     shared_differences,
+    sized_small_kernel,
 )
 from lftid.simulate import integrate_fixed
 from lftid.status import Status
@@ -308,6 +309,28 @@ def test_batch_propagations_equal_the_one_start_kernel(form, held):
         np.testing.assert_array_equal(nodes2[b], n1)
         for got, want in ((nodes[b], n1), (mids[b], m1), (nodes3[b], n1), (mids3[b], m1)):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.skipif(not compiled_available(), reason="the sized kernel is compiled code")
+@pytest.mark.parametrize("form, held", [("low-rank", False), ("dense", True)])
+def test_the_kernel_compiled_for_its_sizes_gives_the_same_numbers_bit_for_bit(form, held):
+    """Sizes as compile-time constants unroll the loops, not reorder the arithmetic."""
+    rng = np.random.default_rng(8)
+    a = _random_linear_system(rng, B=2, n=3, R=1, cg=2, c=3, held=held)
+    B, c, n = a["Y0"].shape
+    S = a["h"].size
+    if form == "low-rank":
+        dense, MU, V = np.zeros((B, 0, n, n)), a["MU"], a["V"]
+    else:
+        dense, MU, V = a["dense"], np.zeros((B, n, n)), np.zeros((B, 0, 0, n))
+    args = (dense, MU, V, a["G"], a["Y0"], a["start"], a["mid"], a["end"], a["h"])
+    want = np.empty((B, S + 1, c, n)), np.empty((B, S, c, n))
+    batch_kernel("small")(*args, *want)
+    got = np.empty_like(want[0]), np.empty_like(want[1])
+    sized_small_kernel(c, n, 2, V.shape[2], form == "low-rank")(*args, *got)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    assert np.all(np.isfinite(got[0])) and np.abs(got[0]).max() > 0.1
 
 
 @pytest.mark.parametrize("held", [False, True], ids=["continuous", "held-input"])

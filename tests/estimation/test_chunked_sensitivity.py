@@ -8,8 +8,9 @@ import pytest
 from lftid import Record, estimate
 from lftid.cases.cubic_damper import CUBIC_DAMPER_GUESS, cubic_damper, cubic_damper_record
 from lftid.cases.hfb320 import HFB320_START, HFB320_X0, hfb320_model
+from lftid.estimation import propagate as propagate_module
 from lftid.estimation import sensitivity
-from lftid.numerics.compiled import use_compiled
+from lftid.numerics.compiled import compiled_available, use_compiled
 
 
 def _hfb_record() -> Record:
@@ -55,3 +56,24 @@ def test_chunked_linearisation_gives_the_same_iterates(monkeypatch, case, method
         assert b.cost == pytest.approx(a.cost, rel=1e-9, abs=1e-24)
     np.testing.assert_allclose(chunked.fitted[0], whole.fitted[0], rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(chunked.covariance, whole.covariance, rtol=1e-8, atol=1e-18)
+
+
+@pytest.mark.skipif(not compiled_available(), reason="the sized kernel is compiled code")
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_long_records_kernel_compiled_for_their_sizes_gives_the_same_iterates(monkeypatch,
+                                                                              case):
+    """A record past SIZED_FROM steps propagates by the kernel compiled for its sizes."""
+    model, rec, guess, kw = CASES[case]()
+    opts = dict(method="kogan", aids="none", refine=2, max_steps=6, tol=1e-12, **kw)
+    monkeypatch.setattr(sensitivity, "CHUNK_STEPS", 7)
+    generic = estimate(model, rec, guess, **opts)
+    calls = []
+    real = propagate_module.sized_small_kernel
+    monkeypatch.setattr(propagate_module, "sized_small_kernel",
+                        lambda *a: calls.append(a) or real(*a))
+    monkeypatch.setattr(sensitivity, "SIZED_FROM", 2 * rec.n_samples - 2)  # this record
+    sized = estimate(model, rec, guess, **opts)
+    assert calls and generic.n_steps == sized.n_steps >= 3
+    for a, b in zip(generic.history, sized.history, strict=True):
+        assert list(b.params.values()) == list(a.params.values())
+    np.testing.assert_array_equal(sized.covariance, generic.covariance)

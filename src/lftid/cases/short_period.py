@@ -180,7 +180,8 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
                          noise: float | Sequence[float] | None = SHORT_PERIOD_NOISE,
                          seed: int | None = 0, n_samples: int = 501, duration: float = 10.0,
                          params: Mapping[str, float] | None = None,
-                         feedback: str = "measured") -> list[Record]:
+                         feedback: str = "measured", refine: int = _REFINE,
+                         noise_at_samples: bool = False) -> list[Record]:
     """Independent simulated records of a variant (:func:`short_period_record`).
 
     Record ``i`` is realization ``i`` of
@@ -189,7 +190,12 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
     ``feedback`` (unstable variant): what its stability augmentation feeds
     back, the measured ``alpha`` and ``q`` (``"measured"``) or, to show why
     that matters, the true state (``"true"``; see
-    :func:`_digital_loop_records`).
+    :func:`_digital_loop_records`). ``refine``: the stochastic RK4 steps per
+    sample of the open-loop variants (the unstable one is sampled exactly).
+    ``noise_at_samples`` (open-loop variants): the process noise added at
+    the samples only, the motion between them noise-free
+    (:func:`_noise_at_samples_records`), instead of white within every
+    interval.
     """
     if variant not in _VARIANTS:
         raise ValueError(f"unknown short-period `variant` {variant!r}; choose one of "
@@ -208,10 +214,13 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
     model = short_period_cubic() if variant == "cubic" else short_period()
     amplitude = _AMPLITUDE_CUBIC if variant == "cubic" else _AMPLITUDE
     rec = Record(t, short_period_input(t, amplitude), inputs=["de"], units=units, name=name)
+    if noise_at_samples:
+        return _noise_at_samples_records(n_records, dict(params or truth), rec,
+                                         float(process_noise), sd, seed, int(refine))
     sims = simulate_realizations(model, dict(params or truth), SHORT_PERIOD_X0, rec,
                                  process_noise={"alpha": float(process_noise)},
                                  measurement_noise=sd if np.any(sd != 0.0) else None,
-                                 n_realizations=n_records, seed=seed, refine=_REFINE)
+                                 n_realizations=n_records, seed=seed, refine=int(refine))
     return [sim.to_record() for sim in sims if sim.success]
 
 
@@ -262,6 +271,62 @@ def _digital_loop_records(n_records: int, params: Mapping[str, float], t: np.nda
             x = Phi @ x + Gam * de[k] + w[k]
         out.append(Record(t, de[:, None], X + v, inputs=["de"], outputs=["alpha", "q"],
                           units=units, name=name, interpolation="zoh"))
+    return out
+
+
+def _noise_at_samples_records(n_records: int, params: Mapping[str, float], rec: Record,
+                              process_noise: float, noise: np.ndarray, seed: int | None,
+                              refine: int) -> list[Record]:
+    """Open-loop records whose process noise enters at the samples only.
+
+    ``x_{k+1} = Phi_k(x_k) + w_k``: ``Phi_k`` the noise-free model (the
+    cubic term included where ``params`` holds ``Ma3``) over ``[t_k,
+    t_{k+1}]`` by ``refine`` classical RK4 steps, the elevator linear
+    between samples; ``w_k ~ N(0, Qd)``, ``Qd`` the Van Loan covariance of
+    white noise of intensity ``process_noise`` on ``alpha'`` through the
+    linear part over one interval. For a linear plant these are the data
+    the filter error method assumes (to the RK4 error); for the cubic one
+    they remove one of its approximations, the noise acting on the
+    nonlinearity within the interval, and keep the other, a constant gain.
+    Realization ``i`` draws from the ``i``-th child of ``seed``'s
+    :class:`numpy.random.SeedSequence`.
+    """
+    t, de = rec.t, rec.u[:, 0]
+    h = float(t[1] - t[0])
+    Za, Ma, Mq = params["Za"], params["Ma"], params["Mq"]
+    Zd, Md, Ma3 = params["Zd"], params["Md"], params.get("Ma3", 0.0)
+    A = np.array([[Za, 1.0], [Ma, Mq]])
+    lam, vec = np.linalg.eigh(sampled_system(A, np.diag([process_noise, 0.0]), h)[1])
+    root = vec * np.sqrt(np.clip(lam, 0.0, None))  # Qd = root root'
+
+    def f(x: np.ndarray, u: float) -> np.ndarray:
+        a, q = x
+        return np.array([Za * a + q + Zd * u, Ma * a + Ma3 * a ** 3 + Mq * q + Md * u])
+
+    x0 = np.array([SHORT_PERIOD_X0["alpha"], SHORT_PERIOD_X0["q"]])
+    out = []
+    for child in np.random.SeedSequence(seed).spawn(n_records):
+        rng = np.random.default_rng(child)
+        w = rng.standard_normal((t.size, 2)) @ root.T
+        v = rng.standard_normal((t.size, 2)) * noise
+        x, X = x0.copy(), np.empty((t.size, 2))
+        for k in range(t.size):
+            X[k] = x
+            if k + 1 == t.size:
+                break
+            du = (de[k + 1] - de[k]) / refine
+            hs = h / refine
+            for i in range(refine):
+                u0 = de[k] + i * du
+                k1 = f(x, u0)
+                k2 = f(x + 0.5 * hs * k1, u0 + 0.5 * du)
+                k3 = f(x + 0.5 * hs * k2, u0 + 0.5 * du)
+                k4 = f(x + hs * k3, u0 + du)
+                x = x + hs / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+            x = x + w[k]
+        if np.all(np.isfinite(X)):
+            out.append(Record(t, de[:, None], X + v, inputs=["de"], outputs=["alpha", "q"],
+                              units=rec.units, name=rec.name))
     return out
 
 

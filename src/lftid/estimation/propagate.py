@@ -42,7 +42,7 @@ import numpy as np
 
 from ..numerics.compiled import compiled_enabled
 from ..numerics.grid import EvaluationPoints, Grid, hermite_midpoints
-from ..numerics.linear_rk4_batch import SMALL, batch_kernel
+from ..numerics.linear_rk4_batch import SMALL, batch_kernel, sized_small_kernel
 from ..numerics.rk4 import kernels, rk4_fixed
 from .linearize import LinearModel, LowRankJacobian
 
@@ -92,7 +92,7 @@ def _columns_times(Y: np.ndarray, coef: np.ndarray) -> np.ndarray:
 
 def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndarray,
               x0_ref: np.ndarray, w_columns: np.ndarray, x_columns: np.ndarray,
-              initial: np.ndarray | None = None) -> Propagation:
+              initial: np.ndarray | None = None, sized: bool = False) -> Propagation:
     """Integrate the particular solution and the estimated columns.
 
     Parameters
@@ -112,6 +112,11 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
         The columns at the grid's first node, where the grid is one chunk of
         a longer one (the previous chunk's last node); default
         ``[x0_ref, I[:, x_columns]]`` with zero parameter columns.
+    sized : bool
+        A small model's loops compiled for its sizes
+        (:func:`~lftid.numerics.linear_rk4_batch.sized_small_kernel`): the
+        same numbers, faster, after a compilation of seconds the first time;
+        for long records (:data:`lftid.estimation.sensitivity.SIZED_FROM`).
 
     Returns
     -------
@@ -146,7 +151,10 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
         else:
             dense = np.ascontiguousarray(np.asarray(Mx).transpose(0, 2, 1))
             MU, V = np.zeros((n, n)), np.zeros((0, 0, n))
-        small = batch_kernel("small") if SMALL_LOOPS and n + V.shape[1] <= SMALL else None
+        small = None
+        if SMALL_LOOPS and n + V.shape[1] <= SMALL:
+            small = sized_small_kernel(c, n, G.shape[1], V.shape[1], dense.shape[0] == 0) \
+                if sized else batch_kernel("small")
         if small is not None:  # the batch kernel with a batch of one start
             small(dense[None], MU[None], V[None], G[None], Y0[None], start, mid, end, h,
                   nodes[None], mids[None])

@@ -19,7 +19,7 @@ from .linearize import Evaluator, LinearModel, Trajectory, linearize
 from .procedures import QL2, Procedure
 from .propagate import Propagation, propagate
 
-__all__ = ["CHUNK_STEPS", "StepSensitivity", "step_sensitivity"]
+__all__ = ["CHUNK_STEPS", "SIZED_FROM", "StepSensitivity", "step_sensitivity"]
 
 #: Steps of the grid linearised at once. The linear model's coefficients
 #: take about 1 KB per evaluation point for the cubic damper and more for
@@ -29,6 +29,12 @@ __all__ = ["CHUNK_STEPS", "StepSensitivity", "step_sensitivity"]
 #: without chunks. Chunks give the same numbers: the linearisation is
 #: pointwise and the propagation continues from each chunk's last node.
 CHUNK_STEPS = 4096
+
+#: A record of at least this many integration steps has a small model's
+#: propagation compiled for its sizes (``propagate(..., sized=True)``): the same
+#: numbers several times faster, after a compilation of seconds per set of sizes
+#: the first time (numba's disk cache keeps it), which such a record repays.
+SIZED_FROM = 100_000
 
 
 @dataclass(frozen=True)
@@ -124,7 +130,7 @@ def _chunked(model: Model, procedure: Procedure, grid: Grid, ev: EvaluationPoint
         sub_inc = None if increment is None else Trajectory(increment.x[points], increment.w)
         lin = linearize(model, procedure, sub_ev.t, sub_ev.u, sub_ref, sub_inc)
         prop = propagate(lin, sub_ev, sub_grid, sub_ref.x, x0, w_columns, x_columns,
-                         initial=first)
+                         initial=first, sized=S >= SIZED_FROM)
         nodes[j0:j1 + 1], mids[j0:j1] = prop.nodes, prop.mids
         first = prop.nodes[-1]
         # the samples of this chunk: nodes j0 .. j1 - 1, and the last node in the last one

@@ -39,7 +39,8 @@ from .linear_rk4 import (
 from .rk4 import kernels
 
 __all__ = ["SMALL", "batch_kernel", "rk4_linear_batch_kernel", "rk4_linear_batch_numpy",
-           "rk4_linear_shared_kernel", "rk4_linear_small_kernel", "shared_differences"]
+           "rk4_linear_shared_kernel", "rk4_linear_small_kernel", "shared_differences",
+           "sized_small_kernel"]
 
 
 def rk4_linear_batch_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray,
@@ -65,12 +66,13 @@ SMALL = 12
 
 
 def _deriv_small(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray, e: int,
-                 Y: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
-    """``out = Y M_e^T + [G_e; 0]`` by loops: ``Y`` (c, n); ``z`` (c, R) scratch."""
-    c, n = Y.shape
-    cg = G.shape[1]
-    R = V.shape[1]
-    low = dense.shape[0] == 0
+                 Y: np.ndarray, z: np.ndarray, out: np.ndarray, c: int, n: int, cg: int,
+                 R: int, low: bool) -> None:
+    """``out = Y M_e^T + [G_e; 0]`` by loops: ``Y`` (c, n); ``z`` (c, R) scratch.
+
+    The sizes come as arguments so that a kernel compiled for one model's
+    sizes (:func:`sized_small_kernel`) passes them as constants.
+    """
     if low:
         for k in range(c):
             for r in range(R):
@@ -92,64 +94,87 @@ def _deriv_small(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray
             out[k, i] = acc
 
 
-def _axpy_small(Y: np.ndarray, a: float, K: np.ndarray, out: np.ndarray) -> None:
+def _axpy_small(Y: np.ndarray, a: float, K: np.ndarray, out: np.ndarray, c: int, n: int
+                ) -> None:
     """``out = Y + a K``."""
-    c, n = Y.shape
     for k in range(c):
         for i in range(n):
             out[k, i] = Y[k, i] + a * K[k, i]
 
 
-def rk4_linear_small_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray,
-                            Y0: np.ndarray, start: np.ndarray, mid: np.ndarray,
-                            end: np.ndarray, h: np.ndarray, nodes: np.ndarray,
-                            mids: np.ndarray) -> None:
-    """:func:`rk4_linear_batch_kernel` for a small model (``n + R <= SMALL``), by loops.
+def _small_kernel(c_: int = 0, n_: int = 0, cg_: int = 0, r_: int = 0, low_: bool = False
+                  ) -> Callable[..., None]:
+    """The small-model kernel; its sizes read from the arrays (``c_ = 0``) or fixed.
 
-    The same scheme as the one-start kernel (the stages, the flush of tiny
-    entries, the Hermite midpoints; a jump of the input at a node restarts
-    ``k1``), the products written out, so that the numbers agree with it
-    to round-off (the order of the sums differs from BLAS's).
+    Fixed sizes are constants to the compiler (the closure's cells), which
+    then unrolls the loops over them: the same operations in the same order,
+    so the same numbers bit for bit, several times faster.
     """
-    B, c, n = Y0.shape
-    R = V.shape[2]
-    S = h.shape[0]
-    z = np.empty((c, max(R, 1)))
-    k1 = np.empty((c, n))
-    k2 = np.empty((c, n))
-    k3 = np.empty((c, n))
-    k4 = np.empty((c, n))
-    tmp = np.empty((c, n))
-    for b in range(B):
-        Db, Mb, Vb, Gb = dense[b], MU[b], V[b], G[b]
-        nodes[b, 0] = Y0[b]
-        _deriv_small(Db, Mb, Vb, Gb, start[0], nodes[b, 0], z, k1)
-        for j in range(S):
-            hj = h[j]
-            Y, Yn = nodes[b, j], nodes[b, j + 1]
-            _axpy_small(Y, 0.5 * hj, k1, tmp)
-            _deriv_small(Db, Mb, Vb, Gb, mid[j], tmp, z, k2)
-            _axpy_small(Y, 0.5 * hj, k2, tmp)
-            _deriv_small(Db, Mb, Vb, Gb, mid[j], tmp, z, k3)
-            _axpy_small(Y, hj, k3, tmp)
-            _deriv_small(Db, Mb, Vb, Gb, end[j], tmp, z, k4)
-            for k in range(c):
-                for i in range(n):
-                    v = Y[k, i] + (hj / 6.0) * (k1[k, i] + 2.0 * (k2[k, i] + k3[k, i])
-                                                + k4[k, i])
-                    Yn[k, i] = v if abs(v) >= FLUSH_BELOW else 0.0
-            _deriv_small(Db, Mb, Vb, Gb, end[j], Yn, z, k4)  # the end derivative
-            for k in range(c):
-                for i in range(n):
-                    mids[b, j, k, i] = 0.5 * (Y[k, i] + Yn[k, i]) + (hj / 8.0) * (
-                        k1[k, i] - k4[k, i])
-            if j + 1 < S:
-                if end[j] == start[j + 1]:
-                    for k in range(c):
-                        for i in range(n):
-                            k1[k, i] = k4[k, i]
-                else:
-                    _deriv_small(Db, Mb, Vb, Gb, start[j + 1], Yn, z, k1)
+    sized = c_ > 0
+
+    def kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray,
+               Y0: np.ndarray, start: np.ndarray, mid: np.ndarray, end: np.ndarray,
+               h: np.ndarray, nodes: np.ndarray, mids: np.ndarray) -> None:
+        B = Y0.shape[0]
+        c = c_ if sized else Y0.shape[1]
+        n = n_ if sized else Y0.shape[2]
+        cg = cg_ if sized else G.shape[2]
+        R = r_ if sized else V.shape[2]
+        low = low_ if sized else dense.shape[1] == 0
+        S = h.shape[0]
+        z = np.empty((c, max(R, 1)))
+        k1 = np.empty((c, n))
+        k2 = np.empty((c, n))
+        k3 = np.empty((c, n))
+        k4 = np.empty((c, n))
+        tmp = np.empty((c, n))
+        for b in range(B):
+            Db, Mb, Vb, Gb = dense[b], MU[b], V[b], G[b]
+            nodes[b, 0] = Y0[b]
+            _deriv_small(Db, Mb, Vb, Gb, start[0], nodes[b, 0], z, k1, c, n, cg, R, low)
+            for j in range(S):
+                hj = h[j]
+                Y, Yn = nodes[b, j], nodes[b, j + 1]
+                _axpy_small(Y, 0.5 * hj, k1, tmp, c, n)
+                _deriv_small(Db, Mb, Vb, Gb, mid[j], tmp, z, k2, c, n, cg, R, low)
+                _axpy_small(Y, 0.5 * hj, k2, tmp, c, n)
+                _deriv_small(Db, Mb, Vb, Gb, mid[j], tmp, z, k3, c, n, cg, R, low)
+                _axpy_small(Y, hj, k3, tmp, c, n)
+                _deriv_small(Db, Mb, Vb, Gb, end[j], tmp, z, k4, c, n, cg, R, low)
+                for k in range(c):
+                    for i in range(n):
+                        v = Y[k, i] + (hj / 6.0) * (k1[k, i] + 2.0 * (k2[k, i] + k3[k, i])
+                                                    + k4[k, i])
+                        Yn[k, i] = v if abs(v) >= FLUSH_BELOW else 0.0
+                # the end derivative
+                _deriv_small(Db, Mb, Vb, Gb, end[j], Yn, z, k4, c, n, cg, R, low)
+                for k in range(c):
+                    for i in range(n):
+                        mids[b, j, k, i] = 0.5 * (Y[k, i] + Yn[k, i]) + (hj / 8.0) * (
+                            k1[k, i] - k4[k, i])
+                if j + 1 < S:
+                    if end[j] == start[j + 1]:
+                        for k in range(c):
+                            for i in range(n):
+                                k1[k, i] = k4[k, i]
+                    else:
+                        _deriv_small(Db, Mb, Vb, Gb, start[j + 1], Yn, z, k1, c, n, cg, R,
+                                     low)
+
+    return kernel
+
+
+rk4_linear_small_kernel = _small_kernel()
+rk4_linear_small_kernel.__name__ = rk4_linear_small_kernel.__qualname__ = \
+    "rk4_linear_small_kernel"
+rk4_linear_small_kernel.__doc__ = """\
+:func:`rk4_linear_batch_kernel` for a small model (``n + R <= SMALL``), by loops.
+
+The same scheme as the one-start kernel (the stages, the flush of tiny
+entries, the Hermite midpoints; a jump of the input at a node restarts
+``k1``), the products written out, so that the numbers agree with it to
+round-off (the order of the sums differs from BLAS's).
+"""
 
 
 def _shared_product(MU0: np.ndarray, dj: np.ndarray, di: np.ndarray, dv: np.ndarray,
@@ -283,6 +308,30 @@ def batch_kernel(kind: str = "batch") -> Callable | None:
             return None
         _COMPILED.update(batch)
     return _COMPILED[f"rk4_linear_{kind}_kernel"]
+
+
+_SIZED: dict[tuple[int, int, int, int, bool], Callable] = {}
+
+
+def sized_small_kernel(c: int, n: int, cg: int, R: int, low: bool) -> Callable | None:
+    """:func:`rk4_linear_small_kernel` compiled for these sizes; None without numba.
+
+    ``c`` columns of ``n`` states, ``cg`` of them forced, a low-rank
+    Jacobian of rank ``R`` (``low``) or a dense one. The sizes are constants
+    of the compiled code, which unrolls its loops: on the cubic damper's
+    columns (3 of 2 states, rank 1) 73 ns per RK4 step against 437 ns, the
+    same numbers bit for bit. Compiling takes seconds per set of sizes
+    (numba's disk cache keeps it across processes), so it pays on long
+    records only (:data:`lftid.estimation.sensitivity.SIZED_FROM`).
+    """
+    key = (int(c), int(n), int(cg), int(R), bool(low))
+    if key not in _SIZED:
+        if batch_kernel("small") is None:  # the helpers compiled, bound by name
+            return None
+        import numba  # loaded by batch_kernel
+
+        _SIZED[key] = numba.njit(cache=True, nogil=True)(_small_kernel(*key))
+    return _SIZED[key]
 
 
 def rk4_linear_batch_numpy(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray,
