@@ -6,15 +6,21 @@ from scipy.linalg import expm
 
 import lftid
 import lftid.cases.cubic_damper
+from lftid.cases.short_period import (
+    SHORT_PERIOD_CUBIC_TRUE,
+    short_period_cubic,
+    short_period_records,
+)
 from lftid.estimation.filter_error import (
     innovation_cost,
     innovation_covariance,
     run_filter,
     steady_gain,
 )
+from lftid.estimation.filter_error.compiled_predictor import compiled_prediction
 from lftid.estimation.filter_error.estimator import _setup
 from lftid.estimation.filter_error.problem import _gain, _Point, _runs
-from lftid.grid import Grid
+from lftid.grid import Grid, compiled_available, use_compiled
 from tests.estimation.filter_error.short_period import DT, GUESS, TRUE, lft, matrices, state_space
 
 
@@ -128,3 +134,40 @@ def test_composed_sample_maps_match_stepwise_rk4_of_the_variational_equation(nod
             s4[:, :cw] += B[3]
             S = S + h[j] / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
         np.testing.assert_allclose(T[k] @ S0 + U[k], S, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.skipif(not compiled_available(), reason="the compiled loop needs numba")
+@pytest.mark.parametrize("interpolation", ["linear", "zoh"])
+def test_compiled_prediction_of_an_lft_equals_the_python_loop(interpolation):
+    """The cubic short-period LFT: values and sensitivities to round-off, either path."""
+    model = short_period_cubic()
+    rec = short_period_records(1, variant="cubic", process_noise=0.03, n_samples=401,
+                               duration=8.0, seed=3)[0]
+    rec = lftid.Record(rec.t, rec.u, rec.y, inputs=["de"], outputs=["alpha", "q"],
+                       interpolation=interpolation)
+    w = model.parameter_vector({k: 1.1 * v for k, v in SHORT_PERIOD_CUBIC_TRUE.items()})
+    grid = Grid.from_samples(rec.t, refine=2)
+    ev = grid.evaluation_points(rec)
+    K = np.array([[0.8, 0.01], [3.0, 0.2]])
+    dK = np.random.default_rng(0).standard_normal((8, 2, 2)) * 0.1
+    kw = dict(w_columns=np.arange(6), dK=dK, x_columns=np.array([1]))
+    x0 = np.array([0.01, -0.02])
+    assert compiled_prediction(model, w, x0, K, grid, ev, rec.y) is not None
+    fast = run_filter(model, w, x0, K, grid, ev, rec.y, **kw)
+    with use_compiled(False):
+        slow = run_filter(model, w, x0, K, grid, ev, rec.y, **kw)
+    assert np.abs(slow.x_pred[:, 0]).max() > 0.05  # where the cubic term matters
+    for name in ("x_pred", "x_filt", "y_pred", "nu", "dnu"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0,
+                                   atol=1e-14, err_msg=name)
+
+
+@pytest.mark.skipif(not compiled_available(), reason="the compiled loop needs numba")
+def test_compiled_prediction_names_the_sample_where_it_diverged():
+    model = short_period_cubic()
+    rec = short_period_records(1, variant="cubic", n_samples=101, duration=2.0)[0]
+    w = model.parameter_vector({**SHORT_PERIOD_CUBIC_TRUE, "Ma3": 1e6})  # softening: runs off
+    grid = Grid.from_samples(rec.t, refine=2)
+    with pytest.raises(FloatingPointError, match=r"non-finite after sample \d+ \(t = "):
+        compiled_prediction(model, w, np.array([0.5, 0.0]), np.zeros((2, 2)), grid,
+                            grid.evaluation_points(rec), rec.y)

@@ -32,6 +32,7 @@ import numpy as np
 
 from ...models.base import Model
 from ...numerics.grid import EvaluationPoints, Grid
+from .compiled_predictor import compiled_prediction
 
 __all__ = ["FilterRun", "innovation_cost", "innovation_covariance", "run_filter"]
 
@@ -64,8 +65,10 @@ def run_filter(model: Model, w: np.ndarray, x0: np.ndarray, K: np.ndarray, grid:
                dK: np.ndarray | None = None, x_columns: np.ndarray | None = None) -> FilterRun:
     """Run the predictor-corrector, with the innovations' sensitivities if ``dK`` is given.
 
-    The values run first, sample by sample, through the model's fastest
-    right-hand side (:meth:`~lftid.models.base.Model.explicit_loop`,
+    The values run first, sample by sample: as one compiled loop for an
+    explicit-loop LFT of scalar elements (:mod:`.compiled_predictor`), else
+    through the model's fastest right-hand side
+    (:meth:`~lftid.models.base.Model.explicit_loop`,
     :meth:`~lftid.models.base.Model.float_rhs`, else
     :meth:`~lftid.models.base.Model.rhs`), keeping the RK4 stage states;
     the Jacobians at all of them then come from one vectorised
@@ -97,9 +100,12 @@ def run_filter(model: Model, w: np.ndarray, x0: np.ndarray, K: np.ndarray, grid:
     FloatingPointError
         The prediction became non-finite.
     """
-    fn = None if model.explicit_loop(w) is not None else \
+    fast = compiled_prediction(model, w, x0, K, grid, ev, y)
+    fn = None if fast is not None or model.explicit_loop(w) is not None else \
         model.float_rhs(check=(float(ev.t[0]), np.asarray(x0, dtype=float), w, ev.u[0]))
-    if fn is not None:
+    if fast is not None:
+        x_pred, x_filt, y_pred, nu, stages = fast
+    elif fn is not None:
         x_pred, x_filt, y_pred, nu, stages = _predict_floats(fn, model, w, x0, K, grid, ev, y)
     else:
         x_pred, x_filt, y_pred, nu, stages = _predict(_rhs(model, w, ev, x0), model, w, x0, K,
