@@ -29,7 +29,7 @@ spreads and of their mean bounds.
 Usage: ``python benchmarks/bench_filter_error.py [--quick] [--runs 100]
 [--variant linear|cubic|unstable] [--plain] [--levels 0,0.003,0.01,0.03]
 [--estimators OE,FEM] [--exact 501] [--duration 10] [--feedback measured|true]
-[--refine 4] [--noise-at-samples] [--seed 2026]``
+[--refine 4] [--noise-at-samples [linear|local]] [--seed 2026]``
 (``--plain``: output error with ``aids="none"``, a failed run is not retried; on the unstable
 variant the automatic aids make a run at the severe level take minutes).
 """
@@ -122,7 +122,7 @@ ESTIMATORS: dict[str, Callable[[Model, Record, Mapping[str, float]], Fit]] = {
 
 
 def records(variant: str, level: float, runs: int, seed: int = 2026, duration: float = 10.0,
-            feedback: str = "measured", refine: int = 4, at_samples: bool = False
+            feedback: str = "measured", refine: int = 4, at_samples: str | None = None
             ) -> list[Record]:
     """``runs`` realizations of the variant's data with process noise ``level``.
 
@@ -131,7 +131,8 @@ def records(variant: str, level: float, runs: int, seed: int = 2026, duration: f
     (:func:`lftid.cases.short_period.short_period_records`; ``feedback``:
     the measured or, to show why that matters, the true state fed back).
     ``refine``: the stochastic RK4 steps per sample of the open-loop variants;
-    ``at_samples``: their process noise added at the samples only.
+    ``at_samples``: their process noise added at the samples only, with the
+    linear part's covariance (``"linear"``) or the local Jacobian's (``"local"``).
     """
     kw = dict(feedback=feedback) if variant == "unstable" else dict(
         refine=refine, noise_at_samples=at_samples)
@@ -232,7 +233,7 @@ def monte_carlo(fit: Callable[[Model, Record, Mapping[str, float]], Fit], model:
 def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = LEVELS,
          estimators: tuple[str, ...] = tuple(ESTIMATORS), exact: int = 0,
          duration: float = 10.0, feedback: str = "measured", seed: int = 2026,
-         refine: int = 4, at_samples: bool = False) -> None:
+         refine: int = 4, at_samples: str | None = None) -> None:
     if exact and variant != "linear":
         raise ValueError("--exact samples the open-loop linear plant (the unstable variant's "
                          "records are sampled exactly already); use --variant linear")
@@ -245,7 +246,7 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
     elif not exact:
         data += f", {refine} simulation steps per sample"
         if at_samples:
-            data += ", the process noise added at the samples"
+            data += f", the process noise added at the samples ({at_samples} covariance)"
     say(f"Filter-error benchmark: short period ({variant}), {runs} realizations per level, "
         f"{data}, measurement noise {SHORT_PERIOD_NOISE}; guesses: the truth 5 % "
         f"high, FEM's F_alpha {F_GUESS:g}")
@@ -312,10 +313,12 @@ if __name__ == "__main__":
     ap.add_argument("--refine", type=int, default=4,
                     help="stochastic RK4 steps per sample of the open-loop simulation "
                          "(default 4: the numbers of the docs)")
-    ap.add_argument("--noise-at-samples", action="store_true",
+    ap.add_argument("--noise-at-samples", nargs="?", const="linear", default=None,
+                    choices=("linear", "local"),
                     help="open-loop variants: the process noise added at the samples only "
                          "(x_{k+1} = the noise-free motion over the interval + w_k), not "
-                         "white within each interval")
+                         "white within each interval; w_k's covariance that of the linear "
+                         "part (default) or of the Jacobian at x_k ('local')")
     args = ap.parse_args()
     if args.refine < 1 or (args.refine != 4 and args.variant == "unstable"):
         ap.error("--refine must be a positive integer and applies to the open-loop variants "

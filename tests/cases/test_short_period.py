@@ -170,7 +170,7 @@ def test_records_are_realizations_the_same_whatever_their_number():
     ("linear", short_period(), SHORT_PERIOD_TRUE),
     ("cubic", short_period_cubic(), SHORT_PERIOD_CUBIC_TRUE)])
 def test_noise_at_samples_without_noise_is_the_fixed_grid_simulation(variant, model, truth):
-    rec = short_period_records(1, variant=variant, noise=None, noise_at_samples=True,
+    rec = short_period_records(1, variant=variant, noise=None, noise_at_samples="linear",
                                n_samples=301, duration=6.0)[0]
     sim = simulate(model, truth, SHORT_PERIOD_X0, rec, integrator="RK4", refine=4)
     np.testing.assert_allclose(rec.y, sim.y, rtol=0, atol=1e-13)
@@ -180,7 +180,7 @@ def test_noise_at_samples_has_the_van_loan_covariance_and_no_other():
     # linear plant: the state's departure e from the noise-free run obeys
     # e_{k+1} = Phi e_k + w_k with Phi the RK4 map of 4 steps of h/4
     kw = dict(variant="linear", noise=None, n_samples=20001, duration=400.0,
-              noise_at_samples=True)
+              noise_at_samples="linear")
     clean = short_period_records(1, **kw)[0].y
     e = short_period_records(1, process_noise=0.03, seed=4, **kw)[0].y - clean
     p = SHORT_PERIOD_TRUE
@@ -192,6 +192,22 @@ def test_noise_at_samples_has_the_van_loan_covariance_and_no_other():
     # 20 000 draws: the sample covariance within a few of its standard errors (~1 %)
     np.testing.assert_allclose(w.T @ w / w.shape[0], Qd, rtol=0.04, atol=0.04 * Qd[0, 0])
     assert abs(np.mean(w[:, 0])) < 4 * math.sqrt(Qd[0, 0] / w.shape[0])
+
+
+def test_local_noise_at_samples_differs_only_where_the_cubic_term_stiffens():
+    kw = dict(variant="cubic", process_noise=0.03, noise=None, n_samples=501, seed=5)
+    lin = short_period_records(1, noise_at_samples="linear", **kw)[0].y
+    loc = short_period_records(1, noise_at_samples="local", **kw)[0].y
+    # the same draws: from alpha = 0 at the start the first step's covariances agree
+    np.testing.assert_array_equal(loc[:2], lin[:2])
+    assert 1e-4 < np.abs(loc - lin).max() < 0.05
+    # linear plant: no cubic term, the same data
+    lin_plant = dict(kw, variant="linear")
+    np.testing.assert_array_equal(
+        short_period_records(1, noise_at_samples="local", **lin_plant)[0].y,
+        short_period_records(1, noise_at_samples="linear", **lin_plant)[0].y)
+    with pytest.raises(ValueError, match="noise_at_samples"):
+        short_period_records(1, noise_at_samples="continuous", **kw)
 
 
 def test_process_noise_moves_the_data_and_the_seed_repeats_it():

@@ -181,7 +181,7 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
                          seed: int | None = 0, n_samples: int = 501, duration: float = 10.0,
                          params: Mapping[str, float] | None = None,
                          feedback: str = "measured", refine: int = _REFINE,
-                         noise_at_samples: bool = False) -> list[Record]:
+                         noise_at_samples: str | None = None) -> list[Record]:
     """Independent simulated records of a variant (:func:`short_period_record`).
 
     Record ``i`` is realization ``i`` of
@@ -193,9 +193,10 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
     :func:`_digital_loop_records`). ``refine``: the stochastic RK4 steps per
     sample of the open-loop variants (the unstable one is sampled exactly).
     ``noise_at_samples`` (open-loop variants): the process noise added at
-    the samples only, the motion between them noise-free
-    (:func:`_noise_at_samples_records`), instead of white within every
-    interval.
+    the samples only, the motion between them noise-free, with the
+    covariance of the linear part (``"linear"``) or of the Jacobian at the
+    sample's state (``"local"``; :func:`_noise_at_samples_records`), instead
+    of white within every interval (None).
     """
     if variant not in _VARIANTS:
         raise ValueError(f"unknown short-period `variant` {variant!r}; choose one of "
@@ -214,9 +215,13 @@ def short_period_records(n_records: int = 1, *, variant: str = "linear",
     model = short_period_cubic() if variant == "cubic" else short_period()
     amplitude = _AMPLITUDE_CUBIC if variant == "cubic" else _AMPLITUDE
     rec = Record(t, short_period_input(t, amplitude), inputs=["de"], units=units, name=name)
-    if noise_at_samples:
+    if noise_at_samples is not None:
+        if noise_at_samples not in ("linear", "local"):
+            raise ValueError(f"`noise_at_samples` must be None, 'linear' or 'local', got "
+                             f"{noise_at_samples!r}.")
         return _noise_at_samples_records(n_records, dict(params or truth), rec,
-                                         float(process_noise), sd, seed, int(refine))
+                                         float(process_noise), sd, seed, int(refine),
+                                         noise_at_samples == "local")
     sims = simulate_realizations(model, dict(params or truth), SHORT_PERIOD_X0, rec,
                                  process_noise={"alpha": float(process_noise)},
                                  measurement_noise=sd if np.any(sd != 0.0) else None,
@@ -276,28 +281,35 @@ def _digital_loop_records(n_records: int, params: Mapping[str, float], t: np.nda
 
 def _noise_at_samples_records(n_records: int, params: Mapping[str, float], rec: Record,
                               process_noise: float, noise: np.ndarray, seed: int | None,
-                              refine: int) -> list[Record]:
+                              refine: int, local: bool = False) -> list[Record]:
     """Open-loop records whose process noise enters at the samples only.
 
     ``x_{k+1} = Phi_k(x_k) + w_k``: ``Phi_k`` the noise-free model (the
     cubic term included where ``params`` holds ``Ma3``) over ``[t_k,
     t_{k+1}]`` by ``refine`` classical RK4 steps, the elevator linear
-    between samples; ``w_k ~ N(0, Qd)``, ``Qd`` the Van Loan covariance of
-    white noise of intensity ``process_noise`` on ``alpha'`` through the
-    linear part over one interval. For a linear plant these are the data
-    the filter error method assumes (to the RK4 error); for the cubic one
-    they remove one of its approximations, the noise acting on the
-    nonlinearity within the interval, and keep the other, a constant gain.
-    Realization ``i`` draws from the ``i``-th child of ``seed``'s
-    :class:`numpy.random.SeedSequence`.
+    between samples; ``w_k ~ N(0, Qd_k)``, ``Qd_k`` the Van Loan covariance
+    of white noise of intensity ``process_noise`` on ``alpha'`` over one
+    interval through the linear part (the same at every sample), or with
+    ``local`` through the Jacobian at ``x_k`` (``Ma + 3 Ma3 alpha_k^2`` in
+    place of ``Ma``): the state-dependent covariance that noise acting
+    within the interval has, to first order. For a linear plant both are
+    the data the filter error method assumes (to the RK4 error). The
+    standard normal draws are the same for both, so that only the
+    covariance differs. Realization ``i`` draws from the ``i``-th child of
+    ``seed``'s :class:`numpy.random.SeedSequence`.
     """
     t, de = rec.t, rec.u[:, 0]
     h = float(t[1] - t[0])
     Za, Ma, Mq = params["Za"], params["Ma"], params["Mq"]
     Zd, Md, Ma3 = params["Zd"], params["Md"], params.get("Ma3", 0.0)
-    A = np.array([[Za, 1.0], [Ma, Mq]])
-    lam, vec = np.linalg.eigh(sampled_system(A, np.diag([process_noise, 0.0]), h)[1])
-    root = vec * np.sqrt(np.clip(lam, 0.0, None))  # Qd = root root'
+    Fm = np.diag([process_noise, 0.0])
+
+    def root_of(stiffness: float) -> np.ndarray:  # Qd = root root'
+        A = np.array([[Za, 1.0], [stiffness, Mq]])
+        lam, vec = np.linalg.eigh(sampled_system(A, Fm, h)[1])
+        return vec * np.sqrt(np.clip(lam, 0.0, None))
+
+    root = root_of(Ma)
 
     def f(x: np.ndarray, u: float) -> np.ndarray:
         a, q = x
@@ -307,13 +319,14 @@ def _noise_at_samples_records(n_records: int, params: Mapping[str, float], rec: 
     out = []
     for child in np.random.SeedSequence(seed).spawn(n_records):
         rng = np.random.default_rng(child)
-        w = rng.standard_normal((t.size, 2)) @ root.T
+        e = rng.standard_normal((t.size, 2))
         v = rng.standard_normal((t.size, 2)) * noise
         x, X = x0.copy(), np.empty((t.size, 2))
         for k in range(t.size):
             X[k] = x
             if k + 1 == t.size:
                 break
+            rk = root_of(Ma + 3.0 * Ma3 * x[0] ** 2) if local and process_noise else root
             du = (de[k + 1] - de[k]) / refine
             hs = h / refine
             for i in range(refine):
@@ -323,7 +336,7 @@ def _noise_at_samples_records(n_records: int, params: Mapping[str, float], rec: 
                 k3 = f(x + 0.5 * hs * k2, u0 + 0.5 * du)
                 k4 = f(x + hs * k3, u0 + du)
                 x = x + hs / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
-            x = x + w[k]
+            x = x + rk @ e[k]
         if np.all(np.isfinite(X)):
             out.append(Record(t, de[:, None], X + v, inputs=["de"], outputs=["alpha", "q"],
                               units=rec.units, name=rec.name))
