@@ -25,6 +25,7 @@ from lftid.cases.hfb320 import HFB320_START, HFB320_X0, hfb320_model
 from lftid.estimation.linearize import Trajectory
 from lftid.grid import Grid, compiled_available, use_compiled
 from lftid.models.lft_many import jacobian_parts_many
+from lftid.numerics import linear_rk4_batch
 from lftid.numerics.linear_rk4 import rk4_linear_kernel
 from lftid.numerics.linear_rk4_batch import (
     batch_kernel,
@@ -282,19 +283,31 @@ def _random_linear_system(rng, B=3, n=4, R=2, cg=2, c=4, S=30, held=False):
     return dict(MU=MU, V=V, G=G, Y0=Y0, dense=dense, start=start, mid=mid, end=end, h=h)
 
 
-@pytest.mark.parametrize("held", [False, True], ids=["continuous", "held-input"])
-@pytest.mark.parametrize("form", ["low-rank", "dense"])
-def test_batch_propagations_equal_the_one_start_kernel(form, held):
-    """The numpy loop and the small-model kernel to round-off, the batch kernel exactly."""
-    rng = np.random.default_rng(3)
-    a = _random_linear_system(rng, held=held)
-    B, c, n = a["Y0"].shape
-    S = a["h"].size
+def _kernel_arguments(a, form):
+    """The kernels' arguments for the low-rank or the dense form of ``M``."""
+    B, _, n = a["Y0"].shape
     if form == "low-rank":
         dense, MU, V = np.zeros((B, 0, n, n)), a["MU"], a["V"]
     else:
         dense, MU, V = a["dense"], np.zeros((B, n, n)), np.zeros((B, 0, 0, n))
-    args = (dense, MU, V, a["G"], a["Y0"], a["start"], a["mid"], a["end"], a["h"])
+    return (dense, MU, V, a["G"], a["Y0"], a["start"], a["mid"], a["end"], a["h"])
+
+
+@pytest.mark.parametrize("held", [False, True], ids=["continuous", "held-input"])
+@pytest.mark.parametrize("form", ["low-rank", "dense"])
+def test_batch_propagations_equal_the_one_start_kernel(form, held):
+    """The numpy loop and the small-model kernel to round-off, the batch kernel to 1e-14.
+
+    The batch kernel runs the one-start kernel start by start; their BLAS
+    products differ in the last bit in some runs (measured: 1 ulp when this
+    test runs alone), so exact equality is not asked.
+    """
+    rng = np.random.default_rng(3)
+    a = _random_linear_system(rng, held=held)
+    B, c, n = a["Y0"].shape
+    S = a["h"].size
+    args = _kernel_arguments(a, form)
+    dense, MU, V = args[:3]
     nodes, mids = np.empty((B, S + 1, c, n)), np.empty((B, S, c, n))
     rk4_linear_batch_numpy(*args, nodes, mids)
     nodes2, mids2 = np.empty_like(nodes), np.empty_like(mids)
@@ -302,11 +315,14 @@ def test_batch_propagations_equal_the_one_start_kernel(form, held):
     nodes3, mids3 = np.empty_like(nodes), np.empty_like(mids)
     small = batch_kernel("small") if compiled_available() else rk4_linear_small_kernel
     small(*args, nodes3, mids3)
+    # the one-start kernel the batch kernel calls: the Python one, or the compiled one
+    # once batch_kernel() has bound it (fastmath: the two differ in the last bit)
+    one_start = linear_rk4_batch.rk4_linear_kernel
     for b in range(B):
         n1, m1 = np.empty((S + 1, c, n)), np.empty((S, c, n))
-        rk4_linear_kernel(dense[b], MU[b], V[b], a["G"][b], a["Y0"][b], a["start"], a["mid"],
-                          a["end"], a["h"], n1, m1)
-        np.testing.assert_array_equal(nodes2[b], n1)
+        one_start(dense[b], MU[b], V[b], a["G"][b], a["Y0"][b], a["start"], a["mid"],
+                  a["end"], a["h"], n1, m1)
+        np.testing.assert_allclose(nodes2[b], n1, rtol=1e-14, atol=1e-14)
         for got, want in ((nodes[b], n1), (mids[b], m1), (nodes3[b], n1), (mids3[b], m1)):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
 
@@ -319,11 +335,8 @@ def test_the_kernel_compiled_for_its_sizes_gives_the_same_numbers_bit_for_bit(fo
     a = _random_linear_system(rng, B=2, n=3, R=1, cg=2, c=3, held=held)
     B, c, n = a["Y0"].shape
     S = a["h"].size
-    if form == "low-rank":
-        dense, MU, V = np.zeros((B, 0, n, n)), a["MU"], a["V"]
-    else:
-        dense, MU, V = a["dense"], np.zeros((B, n, n)), np.zeros((B, 0, 0, n))
-    args = (dense, MU, V, a["G"], a["Y0"], a["start"], a["mid"], a["end"], a["h"])
+    args = _kernel_arguments(a, form)
+    V = args[2]
     want = np.empty((B, S + 1, c, n)), np.empty((B, S, c, n))
     batch_kernel("small")(*args, *want)
     got = np.empty_like(want[0]), np.empty_like(want[1])

@@ -51,8 +51,8 @@ from . import linear_rk4 as _linear
 from .compiled import compile_kernels
 from .linear_rk4 import FLUSH_BELOW, rk4_linear_kernel
 
-__all__ = ["ARRAYS", "FLOATS", "FLUSH_BELOW", "StateAlgebra", "kernels", "rk4_fixed",
-           "rk4_lft_kernel", "rk4_linear_kernel"]
+__all__ = ["ARRAYS", "FLOATS", "FLUSH_BELOW", "StateAlgebra", "kernels", "loop_values",
+           "rk4_fixed", "rk4_lft_kernel", "rk4_linear_kernel"]
 
 #: The compiled helpers of the propagation's fused loop, in the order they call each other.
 _LINEAR_HELPERS = ("_product", "_low", "_stage", "_stage3", "_update", "_end", "_argument")
@@ -181,6 +181,27 @@ def _update(x: np.ndarray, b: float, k1: np.ndarray, k2: np.ndarray, k3: np.ndar
 SMALL_MATVEC = 12
 
 
+def loop_values(C2: np.ndarray, D21: np.ndarray, u: np.ndarray, codes: np.ndarray,
+                offsets: np.ndarray, par: np.ndarray, e: int, x: np.ndarray, p: np.ndarray,
+                q: np.ndarray) -> None:
+    """The loop's ``p = C2 x + D21 u_e`` and ``q_r = scalar_value(codes[r], p_r, ...)``.
+
+    Compiled; shared by the simulator's stage and the filter error method's
+    outputs (:mod:`lftid.estimation.filter_error.compiled_predictor`).
+    """
+    n = x.shape[0]
+    m = u.shape[1]
+    for r in range(p.shape[0]):
+        acc = 0.0
+        for k in range(n):
+            acc += C2[r, k] * x[k]
+        du = 0.0
+        for k in range(m):
+            du += D21[r, k] * u[e, k]
+        p[r] = acc + du
+        q[r] = scalar_value(codes[r], p[r], par[offsets[r]:offsets[r + 1]])
+
+
 def _lft_stage(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndarray, D21: np.ndarray,
                u: np.ndarray, codes: np.ndarray, offsets: np.ndarray, par: np.ndarray, e: int,
                x: np.ndarray, out: np.ndarray, p: np.ndarray, q: np.ndarray) -> None:
@@ -200,15 +221,7 @@ def _lft_stage(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndarray, D2
         for k in range(m):
             acc += B1[i, k] * u[e, k]
         out[i] += acc
-    for r in range(p.shape[0]):
-        acc = 0.0
-        for k in range(n):
-            acc += C2[r, k] * x[k]
-        du = 0.0
-        for k in range(m):
-            du += D21[r, k] * u[e, k]
-        p[r] = acc + du
-        q[r] = scalar_value(codes[r], p[r], par[offsets[r]:offsets[r + 1]])
+    loop_values(C2, D21, u, codes, offsets, par, e, x, p, q)
     for i in range(n):
         for r in range(q.shape[0]):
             out[i] += B2[i, r] * q[r]
@@ -264,7 +277,7 @@ def kernels() -> dict[str, Callable] | None:
         if compile_kernels(vars(_elements), SCALAR_HELPERS, ()) is None:
             return None
         scalar_value = _elements.scalar_value  # the compiled dispatcher
-        compiled = compile_kernels(globals(), ("_axpy", "_update", "_lft_stage"),
+        compiled = compile_kernels(globals(), ("_axpy", "_update", "loop_values", "_lft_stage"),
                                    ("rk4_lft_kernel",))
         linear = compile_kernels(vars(_linear), _LINEAR_HELPERS, ("rk4_linear_kernel",),
                                  fastmath=_linear.FASTMATH)

@@ -34,15 +34,7 @@ def _lft_output(C1: np.ndarray, D11: np.ndarray, D12: np.ndarray, C2: np.ndarray
     """``out = C1 x + D11 u_e + D12 f(C2 x + D21 u_e)`` with scalar loops (compiled)."""
     n = x.shape[0]
     m = u.shape[1]
-    for r in range(p.shape[0]):
-        acc = 0.0
-        for k in range(n):
-            acc += C2[r, k] * x[k]
-        du = 0.0
-        for k in range(m):
-            du += D21[r, k] * u[e, k]
-        p[r] = acc + du
-        q[r] = _rk4.scalar_value(codes[r], p[r], par[offsets[r]:offsets[r + 1]])
+    _rk4.loop_values(C2, D21, u, codes, offsets, par, e, x, p, q)
     for i in range(out.shape[0]):
         acc = 0.0
         for k in range(n):
