@@ -15,7 +15,7 @@ gradients) from the filter error method's estimate of the same record.
 Both estimators run on the same realizations; the table gives each one's
 bias and ``sem`` and their paired difference.
 
-Usage: ``python benchmarks/bench_ekf_check.py [--runs 100] [--seed 2031]
+Usage: ``python benchmarks/bench_ekf_check.py [--runs 50] [--seed 2031]
 [--refine 16] [--level 0.03] [--duration 60]``.
 """
 
@@ -130,7 +130,7 @@ def ekf_estimate(rec: lftid.Record, start: np.ndarray, refine: int) -> np.ndarra
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=100)
+    ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--seed", type=int, default=2031)
     ap.add_argument("--refine", type=int, default=16, help="simulation steps per sample")
     ap.add_argument("--level", type=float, default=0.03, help="F_alpha [rad/sqrt(s)]")
