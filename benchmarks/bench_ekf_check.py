@@ -161,11 +161,13 @@ def main() -> None:
     say(f"cubic short period, F_alpha = {args.level:g}, {args.duration:g} s, {args.refine} "
         f"simulation steps per sample, seed {args.seed}: {n} of {len(recs)} realizations "
         f"(the filter error method converged), {time.process_time() - t0:.0f} s CPU")
+    def sem(x: np.ndarray) -> float:
+        return float(x.std(ddof=1) / np.sqrt(n))
+
     rows = []
     for i, k in enumerate([*NAMES, "F[alpha]"]):
         bf, be = fem[:, i] - truth[i], ekf[:, i] - truth[i]
         d = ekf[:, i] - fem[:, i]
-        sem = lambda x: x.std(ddof=1) / np.sqrt(n)  # noqa: E731
         rows.append([k, truth[i], bf.mean(), bf.mean() / sem(bf), be.mean(),
                      be.mean() / sem(be), d.mean(), d.mean() / sem(d),
                      ekf[:, i].std(ddof=1) / fem[:, i].std(ddof=1)])

@@ -296,11 +296,12 @@ def _kernel_arguments(a, form):
 @pytest.mark.parametrize("held", [False, True], ids=["continuous", "held-input"])
 @pytest.mark.parametrize("form", ["low-rank", "dense"])
 def test_batch_propagations_equal_the_one_start_kernel(form, held):
-    """The numpy loop and the small-model kernel to round-off, the batch kernel to 1e-14.
+    """The numpy loop and the small-model kernel to round-off, the batch kernel exactly.
 
-    The batch kernel runs the one-start kernel start by start; their BLAS
-    products differ in the last bit in some runs (measured: 1 ulp when this
-    test runs alone), so exact equality is not asked.
+    The compiled kernels are loaded first: loading them rebinds the one-start
+    kernel's helpers (and, in the batch module, the one-start kernel) to their
+    compiled forms, whose fastmath sums differ from the Python ones in the
+    last bit, so both sides must run in the same state.
     """
     rng = np.random.default_rng(3)
     a = _random_linear_system(rng, held=held)
@@ -308,21 +309,19 @@ def test_batch_propagations_equal_the_one_start_kernel(form, held):
     S = a["h"].size
     args = _kernel_arguments(a, form)
     dense, MU, V = args[:3]
+    small = batch_kernel("small") if compiled_available() else rk4_linear_small_kernel
     nodes, mids = np.empty((B, S + 1, c, n)), np.empty((B, S, c, n))
     rk4_linear_batch_numpy(*args, nodes, mids)
     nodes2, mids2 = np.empty_like(nodes), np.empty_like(mids)
     rk4_linear_batch_kernel(*args, nodes2, mids2)  # the Python source of the kernel
     nodes3, mids3 = np.empty_like(nodes), np.empty_like(mids)
-    small = batch_kernel("small") if compiled_available() else rk4_linear_small_kernel
     small(*args, nodes3, mids3)
-    # the one-start kernel the batch kernel calls: the Python one, or the compiled one
-    # once batch_kernel() has bound it (fastmath: the two differ in the last bit)
-    one_start = linear_rk4_batch.rk4_linear_kernel
+    one_start = linear_rk4_batch.rk4_linear_kernel  # the one the batch kernel calls
     for b in range(B):
         n1, m1 = np.empty((S + 1, c, n)), np.empty((S, c, n))
         one_start(dense[b], MU[b], V[b], a["G"][b], a["Y0"][b], a["start"], a["mid"],
                   a["end"], a["h"], n1, m1)
-        np.testing.assert_allclose(nodes2[b], n1, rtol=1e-14, atol=1e-14)
+        np.testing.assert_array_equal(nodes2[b], n1)
         for got, want in ((nodes[b], n1), (mids[b], m1), (nodes3[b], n1), (mids3[b], m1)):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
 

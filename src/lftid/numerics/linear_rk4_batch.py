@@ -319,7 +319,7 @@ def sized_small_kernel(c: int, n: int, cg: int, R: int, low: bool) -> Callable |
     ``c`` columns of ``n`` states, ``cg`` of them forced, a low-rank
     Jacobian of rank ``R`` (``low``) or a dense one. The sizes are constants
     of the compiled code, which unrolls its loops: on the cubic damper's
-    columns (3 of 2 states, rank 1) 73 ns per RK4 step against 437 ns, the
+    columns (3 of 2 states, rank 1) 73 ns per RK4 step against 389 ns, the
     same numbers bit for bit. Compiling takes seconds per set of sizes
     (numba's disk cache keeps it across processes), so it pays on long
     records only (:data:`lftid.estimation.sensitivity.SIZED_FROM`).
