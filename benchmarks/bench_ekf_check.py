@@ -15,8 +15,13 @@ gradients) from the filter error method's estimate of the same record.
 Both estimators run on the same realizations; the table gives each one's
 bias and ``sem`` and their paired difference.
 
+``--second-order`` propagates the mean with the cubic's expectation under
+the prediction's spread, ``Ma3 (m^3 + 3 m P_aa)``, in place of ``Ma3 m^3``
+(a second-order filter): a test of what the extended filter's own ``Ma``
+bias is.
+
 Usage: ``python benchmarks/bench_ekf_check.py [--runs 50] [--seed 2031]
-[--refine 16] [--level 0.03] [--duration 60]``.
+[--refine 16] [--level 0.03] [--duration 60] [--second-order]``.
 """
 
 from __future__ import annotations
@@ -49,9 +54,11 @@ NAMES = ["Za", "Ma", "Mq", "Zd", "Md", "Ma3"]
 
 
 @numba.njit(cache=True)
-def _f(p: np.ndarray, a: float, q: float, u: float) -> tuple[float, float]:
+def _f(p: np.ndarray, a: float, q: float, u: float, Paa: float) -> tuple[float, float]:
+    """The right-hand side at the mean; with ``Paa > 0`` the cubic's expectation under
+    the spread, ``E[alpha^3] = m^3 + 3 m P_aa`` (a second-order filter's mean)."""
     return (p[0] * a + q + p[3] * u,
-            p[1] * a + p[5] * a * a * a + p[2] * q + p[4] * u)
+            p[1] * a + p[5] * (a * a * a + 3.0 * a * Paa) + p[2] * q + p[4] * u)
 
 
 @numba.njit(cache=True)
@@ -65,7 +72,7 @@ def _dP(p: np.ndarray, a: float, P: np.ndarray, F2: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def ekf_nll(p: np.ndarray, F2: float, r: np.ndarray, u: np.ndarray, y: np.ndarray,
-            h: float, refine: int) -> float:
+            h: float, refine: int, second: float = 0.0) -> float:
     """The EKF's negative log-likelihood (up to a constant); inf where it fails."""
     N = y.shape[0]
     m = np.zeros(2)
@@ -92,17 +99,20 @@ def ekf_nll(p: np.ndarray, F2: float, r: np.ndarray, u: np.ndarray, y: np.ndarra
         for i in range(refine):
             u0 = u[k] + i * du
             a, q = m[0], m[1]
-            k1 = _f(p, a, q, u0)
+            k1 = _f(p, a, q, u0, second * P[0, 0])
             c1 = _dP(p, a, P, F2)
             a2, q2 = a + 0.5 * hs * k1[0], q + 0.5 * hs * k1[1]
-            k2 = _f(p, a2, q2, u0 + 0.5 * du)
-            c2 = _dP(p, a2, P + 0.5 * hs * c1, F2)
+            P2 = P + 0.5 * hs * c1
+            k2 = _f(p, a2, q2, u0 + 0.5 * du, second * P2[0, 0])
+            c2 = _dP(p, a2, P2, F2)
             a3, q3 = a + 0.5 * hs * k2[0], q + 0.5 * hs * k2[1]
-            k3 = _f(p, a3, q3, u0 + 0.5 * du)
-            c3 = _dP(p, a3, P + 0.5 * hs * c2, F2)
+            P3 = P + 0.5 * hs * c2
+            k3 = _f(p, a3, q3, u0 + 0.5 * du, second * P3[0, 0])
+            c3 = _dP(p, a3, P3, F2)
             a4, q4 = a + hs * k3[0], q + hs * k3[1]
-            k4 = _f(p, a4, q4, u0 + du)
-            c4 = _dP(p, a4, P + hs * c3, F2)
+            P4 = P + hs * c3
+            k4 = _f(p, a4, q4, u0 + du, second * P4[0, 0])
+            c4 = _dP(p, a4, P4, F2)
             m = np.array([a + hs / 6.0 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
                           q + hs / 6.0 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])])
             P = P + hs / 6.0 * (c1 + 2.0 * (c2 + c3) + c4)
@@ -111,8 +121,10 @@ def ekf_nll(p: np.ndarray, F2: float, r: np.ndarray, u: np.ndarray, y: np.ndarra
     return J
 
 
-def ekf_estimate(rec: lftid.Record, start: np.ndarray, refine: int) -> np.ndarray:
-    """The EKF likelihood's maximum from ``start`` = [6 parameters, F, r_alpha, r_q]."""
+def ekf_estimate(rec: lftid.Record, start: np.ndarray, refine: int, second: float = 0.0
+                 ) -> np.ndarray:
+    """The EKF likelihood's maximum from ``start`` = [6 parameters, F, r_alpha, r_q]
+    (``second = 1``: the second-order filter's mean, :func:`_f`)."""
     u = np.ascontiguousarray(rec.u[:, 0])
     y = np.ascontiguousarray(rec.y)
     h = float(rec.t[1] - rec.t[0])
@@ -120,7 +132,7 @@ def ekf_estimate(rec: lftid.Record, start: np.ndarray, refine: int) -> np.ndarra
 
     def cost(z: np.ndarray) -> float:
         p = z[:6] * scale
-        return ekf_nll(p, float(np.exp(2 * z[6])), np.exp(z[7:]), u, y, h, refine)
+        return ekf_nll(p, float(np.exp(2 * z[6])), np.exp(z[7:]), u, y, h, refine, second)
 
     z0 = np.r_[start[:6] / scale, np.log(start[6]), np.log(start[7:])]
     res = minimize(cost, z0, method="L-BFGS-B", options=dict(maxiter=500, ftol=1e-13,
@@ -137,6 +149,9 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="record length [s]")
     ap.add_argument("--ekf-refine", type=int, default=2,
                     help="the EKF's RK4 steps per sample (the filter error method's refine)")
+    ap.add_argument("--second-order", action="store_true",
+                    help="the mean propagated with E[alpha^3] = m^3 + 3 m P_aa (a "
+                         "second-order filter) in place of the extended filter's m^3")
     args = ap.parse_args()
     say(machine_note())
     recs = short_period_records(args.runs, variant="cubic", process_noise=args.level,
@@ -155,12 +170,15 @@ def main() -> None:
         v = np.array([e.params[k] for k in NAMES] + [e.process_noise["F[alpha]"]])
         Rm = np.maximum(np.diag(e.noise_covariance) * 0.5, 1e-12)  # a start for R_m
         fem.append(v)
-        ekf.append(ekf_estimate(rec, np.r_[v, Rm], args.ekf_refine))
+        ekf.append(ekf_estimate(rec, np.r_[v, Rm], args.ekf_refine,
+                                1.0 if args.second_order else 0.0))
     fem, ekf = np.array(fem), np.array(ekf)
     n = fem.shape[0]
     say(f"cubic short period, F_alpha = {args.level:g}, {args.duration:g} s, {args.refine} "
         f"simulation steps per sample, seed {args.seed}: {n} of {len(recs)} realizations "
-        f"(the filter error method converged), {time.process_time() - t0:.0f} s CPU")
+        f"(the filter error method converged), {time.process_time() - t0:.0f} s CPU; the "
+        + ("second-order filter's mean (E[alpha^3] = m^3 + 3 m P_aa) in the EKF columns"
+           if args.second_order else "extended filter's mean (m^3) in the EKF columns"))
     def sem(x: np.ndarray) -> float:
         return float(x.std(ddof=1) / np.sqrt(n))
 

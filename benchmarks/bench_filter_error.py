@@ -23,13 +23,16 @@ alone estimated from ``F_alpha = 0.005`` at every level (the truth nowhere)
 and the innovation covariance ``R`` estimated; its table has the row
 ``F[alpha]`` too. ``sem`` is the standard error of the mean estimate
 (``sd / sqrt(n)``), so ``bias/sem`` within +-2 is unbiased at about 95 %.
-The last table of a level compares the two: the ratio of their sample
-spreads and of their mean bounds.
+The last table of a level compares the first two estimators: the ratio
+of their sample spreads and of their mean bounds. ``EKF`` (not run by
+default: ``--estimators OE,FEM,EKF``) is the filter error method with the
+extended Kalman filter, ``gain="extended"``; ``EKF2`` the same with the
+second-order mean, ``gain="second-order"``.
 
 Usage: ``python benchmarks/bench_filter_error.py [--quick] [--runs 100]
 [--variant linear|cubic|unstable] [--plain] [--levels 0,0.003,0.01,0.03]
 [--estimators OE,FEM] [--exact 501] [--duration 10] [--feedback measured|true]
-[--refine 4] [--noise-at-samples [linear|local]] [--seed 2026]``
+[--refine 4] [--noise-at-samples [linear|local]] [--gust] [--seed 2026]``
 (``--plain``: output error with ``aids="none"``, a failed run is not retried; on the unstable
 variant the automatic aids make a run at the severe level take minutes).
 """
@@ -53,7 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np
 from _cases import machine_note, say, table
 
-from lftid import Model, Record, estimate
+from lftid import Model, Record, estimate, simulate_realizations
 from lftid.cases.short_period import (
     SHORT_PERIOD_CUBIC_TRUE,
     SHORT_PERIOD_NOISE,
@@ -100,6 +103,9 @@ def output_error(model: Model, record: Record, guess: Mapping[str, float]) -> Fi
 F_GUESS = 0.005
 #: The label of the estimated process-noise entry in the tables.
 F_LABEL = "F[alpha]"
+#: ``--gust``: F is one column on both states, guessed as ``F_GUESS [1, 1]'`` (only the
+#: relative sign of its entries is assumed); the tables leave its entries out.
+PROCESS_GUESS: dict[str, object] = {"process_noise": {"alpha": F_GUESS}}
 
 
 def filter_error(model: Model, record: Record, guess: Mapping[str, float]) -> Fit:
@@ -109,7 +115,28 @@ def filter_error(model: Model, record: Record, guess: Mapping[str, float]) -> Fi
     support is set to 0 (its estimate is then 0 and it has no standard error).
     """
     res = estimate(model, record, dict(guess), x0=SHORT_PERIOD_X0, noise="process",
-                   process_noise={"alpha": F_GUESS}, **OPTIONS)
+                   **PROCESS_GUESS, **OPTIONS)
+    params = {**res.params, **res.process_noise}
+    return Fit(params, res.standard_errors, res.converged)
+
+
+def extended_filter_error(model: Model, record: Record, guess: Mapping[str, float]) -> Fit:
+    """The filter error method with the extended Kalman filter (``gain="extended"``).
+
+    As :func:`filter_error`, then the extended filter's likelihood from that
+    estimate, with the measurement-noise variances estimated too.
+    """
+    res = estimate(model, record, dict(guess), x0=SHORT_PERIOD_X0, noise="process",
+                   gain="extended", **PROCESS_GUESS, **OPTIONS)
+    params = {**res.params, **res.process_noise}
+    return Fit(params, res.standard_errors, res.converged)
+
+
+def second_order_filter_error(model: Model, record: Record, guess: Mapping[str, float]
+                              ) -> Fit:
+    """:func:`extended_filter_error` with the second-order mean (``gain="second-order"``)."""
+    res = estimate(model, record, dict(guess), x0=SHORT_PERIOD_X0, noise="process",
+                   gain="second-order", **PROCESS_GUESS, **OPTIONS)
     params = {**res.params, **res.process_noise}
     return Fit(params, res.standard_errors, res.converged)
 
@@ -118,6 +145,8 @@ def filter_error(model: Model, record: Record, guess: Mapping[str, float]) -> Fi
 ESTIMATORS: dict[str, Callable[[Model, Record, Mapping[str, float]], Fit]] = {
     "OE": output_error,
     "FEM": filter_error,
+    "EKF": extended_filter_error,
+    "EKF2": second_order_filter_error,
 }
 
 
@@ -139,6 +168,29 @@ def records(variant: str, level: float, runs: int, seed: int = 2026, duration: f
     return short_period_records(runs, variant=variant, process_noise=level,
                                 noise=SHORT_PERIOD_NOISE, seed=seed,
                                 n_samples=round(50 * duration) + 1, duration=duration, **kw)
+
+
+def gust_records(variant: str, level: float, runs: int, seed: int = 2026,
+                 duration: float = 10.0, refine: int = 4) -> list[Record]:
+    """The open-loop variants in a gust that acts through the aerodynamic angle.
+
+    A white vertical gust of angle ``alpha_g`` (intensity ``level``
+    [rad/sqrt(s)]) enters where ``alpha`` does in the aerodynamic terms,
+    ``Za (alpha + alpha_g)`` and ``Ma (alpha + alpha_g)``: the process noise
+    is one channel, ``F = level [Za, Ma]'``, on both states at once. The
+    input, measurement noise and initial state are those of
+    :func:`records`.
+    """
+    build, truth = VARIANTS[variant]
+    n = round(50 * duration) + 1
+    base = short_period_records(1, variant=variant, noise=None, n_samples=n,
+                                duration=duration)[0]
+    F = level * np.array([[truth["Za"]], [truth["Ma"]]])
+    sims = simulate_realizations(build(), dict(truth), SHORT_PERIOD_X0,
+                                 Record(base.t, base.u, inputs=["de"]), process_noise=F,
+                                 measurement_noise=SHORT_PERIOD_NOISE, n_realizations=runs,
+                                 seed=seed, refine=refine)
+    return [sim.to_record() for sim in sims if sim.success]
 
 
 def exact_records(level: float, runs: int, n_samples: int = 501, seed: int = 2026
@@ -231,15 +283,17 @@ def monte_carlo(fit: Callable[[Model, Record, Mapping[str, float]], Fit], model:
 
 
 def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = LEVELS,
-         estimators: tuple[str, ...] = tuple(ESTIMATORS), exact: int = 0,
+         estimators: tuple[str, ...] = ("OE", "FEM"), exact: int = 0,
          duration: float = 10.0, feedback: str = "measured", seed: int = 2026,
-         refine: int = 4, at_samples: str | None = None) -> None:
+         refine: int = 4, at_samples: str | None = None, gust: bool = False) -> None:
     if exact and variant != "linear":
         raise ValueError("--exact samples the open-loop linear plant (the unstable variant's "
                          "records are sampled exactly already); use --variant linear")
     build, truth = VARIANTS[variant]
     model = build()
-    names = [*truth, F_LABEL]
+    names = [*truth] if gust else [*truth, F_LABEL]
+    if gust:
+        PROCESS_GUESS["process_noise"] = np.array([[F_GUESS, 0.0], [F_GUESS, 0.0]])
     data = f"sampled exactly, {exact} samples" if exact else f"{duration:g} s at 50 Hz"
     if variant == "unstable":
         data += f", digital loop, the {feedback} state fed back"
@@ -247,6 +301,9 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
         data += f", {refine} simulation steps per sample"
         if at_samples:
             data += f", the process noise added at the samples ({at_samples} covariance)"
+        if gust:
+            data += (", the process noise a white gust angle through Za and Ma (F = level "
+                     "[Za, Ma]'; FEM estimates F's column from [0.005, 0.005]')")
     say(f"Filter-error benchmark: short period ({variant}), {runs} realizations per level, "
         f"{data}, measurement noise {SHORT_PERIOD_NOISE}; guesses: the truth 5 % "
         f"high, FEM's F_alpha {F_GUESS:g}")
@@ -256,6 +313,7 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
     for level in levels:
         t0 = time.process_time()
         recs = (exact_records(level, runs, exact, seed=seed) if exact else
+                gust_records(variant, level, runs, seed, duration, refine) if gust else
                 records(variant, level, runs, seed=seed, duration=duration, feedback=feedback,
                         refine=refine, at_samples=at_samples))
         t_sim = time.process_time() - t0
@@ -299,7 +357,7 @@ if __name__ == "__main__":
     ap.add_argument("--levels", type=lambda s: tuple(float(v) for v in s.split(",")),
                     default=LEVELS, help="comma-separated F_alpha, the first the baseline")
     ap.add_argument("--estimators", type=lambda s: tuple(s.split(",")),
-                    default=tuple(ESTIMATORS), help="comma-separated, of " + ",".join(ESTIMATORS))
+                    default=("OE", "FEM"), help="comma-separated, of " + ",".join(ESTIMATORS))
     ap.add_argument("--duration", type=float, default=10.0,
                     help="record length [s] at 50 Hz (default 10)")
     ap.add_argument("--exact", type=int, default=0, metavar="N_SAMPLES",
@@ -319,7 +377,14 @@ if __name__ == "__main__":
                          "(x_{k+1} = the noise-free motion over the interval + w_k), not "
                          "white within each interval; w_k's covariance that of the linear "
                          "part (default) or of the Jacobian at x_k ('local')")
+    ap.add_argument("--gust", action="store_true",
+                    help="open-loop variants: the process noise a white gust angle entering "
+                         "through Za and Ma (one channel on both states), F's column "
+                         "estimated")
     args = ap.parse_args()
+    if args.gust and (args.variant == "unstable" or args.exact or args.noise_at_samples):
+        ap.error("--gust applies to the open-loop simulation (not --exact, "
+                 "--noise-at-samples or the unstable variant)")
     if args.refine < 1 or (args.refine != 4 and args.variant == "unstable"):
         ap.error("--refine must be a positive integer and applies to the open-loop variants "
                  "(the unstable one is sampled exactly)")
@@ -332,4 +397,5 @@ if __name__ == "__main__":
     if args.plain:
         OPTIONS["aids"] = "none"
     main(20 if args.quick else args.runs, args.variant, args.levels, args.estimators, args.exact,
-         args.duration, args.feedback, args.seed, args.refine, args.noise_at_samples)
+         args.duration, args.feedback, args.seed, args.refine, args.noise_at_samples,
+         args.gust)

@@ -10,8 +10,12 @@ off (``use_compiled(False)``: the Python loop over the samples it replaces),
 alternately, the least CPU time of each over the repeats. Both must give the
 same estimates (1e-10). The linear short-period model, a state-space model
 whose predictor runs on Python floats either way, is timed too, for scale.
+``--gain extended`` times the extended Kalman filter's estimate instead
+(``gain="extended"``: the steady-state estimate, then the extended filter
+from it; its covariance recursion is compiled too).
 
-Usage: ``python benchmarks/bench_filter_error_speed.py [--repeats 3]``.
+Usage: ``python benchmarks/bench_filter_error_speed.py [--repeats 3]
+[--gain steady|extended]``.
 """
 
 from __future__ import annotations
@@ -40,11 +44,14 @@ from lftid.cases.short_period import (
 )
 from lftid.numerics.compiled import use_compiled
 
+#: ``gain`` of the estimates timed (``--gain``).
+GAIN = {"gain": "steady"}
+
 
 def _estimate(model: lftid.Model, rec: lftid.Record, truth: dict) -> lftid.Estimate:
     guess = {k: 1.05 * v for k, v in truth.items()}
     return lftid.estimate(model, rec, guess, x0=SHORT_PERIOD_X0, noise="process",
-                          process_noise={"alpha": 0.005})
+                          process_noise={"alpha": 0.005}, **GAIN)
 
 
 def _timed(model: lftid.Model, rec: lftid.Record, truth: dict, compiled: bool
@@ -58,8 +65,11 @@ def _timed(model: lftid.Model, rec: lftid.Record, truth: dict, compiled: bool
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--gain", choices=("steady", "extended"), default="steady")
     args = ap.parse_args()
+    GAIN["gain"] = args.gain
     say(machine_note())
+    say(f"gain = {args.gain!r}")
     rows = []
     for name, model, truth, variant in (
             ("cubic (LFT)", short_period_cubic(), SHORT_PERIOD_CUBIC_TRUE, "cubic"),

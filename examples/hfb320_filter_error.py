@@ -7,10 +7,14 @@ twice: by output error with maximum-likelihood weighting (QL2, started
 from the equation-error estimate), and by the filter error method (QL2,
 started from output error's estimate), with process noise on ``V``,
 ``alpha`` and ``q`` estimated and the innovation covariance ``R``
-re-estimated. Prints both sets with their Cramer-Rao bounds, the process
-noise, ``diag(K C)`` of the gain (1 is the bound: that state then follows
-its measurement) and, per output, the fraction of residual
-autocorrelation lags outside the 95 % band of white noise (0.05 if white).
+re-estimated; and by the filter error method with the extended Kalman
+filter (``gain="extended"``: a gain at every sample, the measurement-noise
+variances estimated). Prints the three sets with their Cramer-Rao bounds,
+the process noise, ``diag(K C)`` of the steady-state gain (1 is the bound:
+that state then follows its measurement), the measurement-noise standard
+deviations the extended filter found and, per output, the fraction of
+residual autocorrelation lags outside the 95 % band of white noise (0.05
+if white).
 
 Run from the repository root::
 
@@ -36,20 +40,29 @@ def main() -> None:
     oe = lftid.estimate(model, record, start, x0=HFB320_X0, weights="ml", refine=2)
     fem = lftid.estimate(model, record, oe.params, x0=HFB320_X0, noise="process",
                          process_noise=PROCESS_NOISE, refine=2, max_steps=100)
+    ekf = lftid.estimate(model, record, oe.params, x0=HFB320_X0, noise="process",
+                         process_noise=PROCESS_NOISE, refine=2, max_steps=200,
+                         gain="extended")
     print(f"output error: {oe.status}, {oe.n_steps} steps; filter error: {fem.status}, "
-          f"{fem.n_iterations} iterations")
-    print(f"{'parameter':<10}{'output error':>22}{'filter error':>22}{'(FEM-OE)/se_OE':>16}")
+          f"{fem.n_iterations} iterations; extended: {ekf.status}, {ekf.n_iterations}")
+    print(f"{'parameter':<10}{'output error':>22}{'filter error':>22}{'(FEM-OE)/se_OE':>16}"
+          f"{'extended':>22}")
     for k in model.parameter_names:
         d = (fem.params[k] - oe.params[k]) / oe.standard_errors[k]
         print(f"{k:<10}{oe.params[k]:>12.4g} +-{oe.standard_errors[k]:<8.2g}"
-              f"{fem.params[k]:>12.4g} +-{fem.standard_errors[k]:<8.2g}{d:>14.1f}")
+              f"{fem.params[k]:>12.4g} +-{fem.standard_errors[k]:<8.2g}{d:>14.1f}"
+              f"{ekf.params[k]:>14.4g} +-{ekf.standard_errors[k]:<8.2g}")
     for k, v in fem.process_noise.items():
-        print(f"{k:<10}{'':>22}{v:>12.4g} +-{fem.standard_errors[k]:<8.2g}")
+        print(f"{k:<10}{'':>22}{v:>12.4g} +-{fem.standard_errors[k]:<8.2g}{'':>14}"
+              f"{ekf.process_noise[k]:>14.4g} +-{ekf.standard_errors[k]:<8.2g}")
     for w in fem.warnings:
         if w.startswith("diag(K C) is at its bound"):
             print("note:", w)
+    print("extended filter's measurement-noise sd: " + "  ".join(
+        f"{o} {v:.3g}" for o, v in zip(model.output_names,
+                                       ekf.noise_covariance.diagonal() ** 0.5, strict=True)))
     print("lags outside the white-noise band, per output:")
-    for label, est in (("output error", oe), ("filter error", fem)):
+    for label, est in (("output error", oe), ("filter error", fem), ("extended", ekf)):
         frac = residual_autocorrelation(record.y - est.fitted[0], max_lag=50).fraction_outside()
         print(f"  {label:<13}" + "  ".join(f"{o} {f:.2f}" for o, f in
                                            zip(model.output_names, frac, strict=True)))

@@ -65,3 +65,48 @@ def test_a_bad_noise_option_exits_with_code_2(tmp_path, capsys):
     cfg.write_text(FEM + "process_noise = {vel = 0.01}\n")
     assert main(["estimate", str(cfg), "--out", str(tmp_path / "b"), "-q"]) == EXIT_BAD_INPUT
     assert "estimate.process_noise" in capsys.readouterr().err
+
+
+def test_gain_extended_runs_the_extended_filter_from_the_cli_and_the_report_says_so(tmp_path):
+    cfg = tmp_path / "ekf.toml"
+    cfg.write_text(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\n'
+                         'gain = "extended"\n')
+    assert main(["estimate", str(cfg), "--out", str(tmp_path / "out"), "-q"]) == 0
+    saved = json.loads((tmp_path / "out" / "result.json").read_text())["estimate"]
+    assert saved["options"]["gain"] == "extended"
+    # the measurement-noise variances are unknowns with their own bounds
+    assert {"R[pos]"} <= set(saved["labels"]) and saved["standard_errors"]["R[pos]"] > 0
+    assert saved["params"]["k"] == pytest.approx(4.0, rel=1e-2)
+    assert main(["report", str(tmp_path / "out"), "-q"]) == 0
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "extended Kalman filter" in page and "Measurement-noise covariance R" in page
+    assert "Mean gain K over the record" in page and "R[pos]" in page
+    # the saved configuration repeats the run
+    assert main(["estimate", str(tmp_path / "out" / "config.toml"), "--out",
+                 str(tmp_path / "again"), "-q"]) == 0
+    again = json.loads((tmp_path / "again" / "result.json").read_text())["estimate"]
+    assert again["options"]["gain"] == "extended"
+    assert again["params"] == pytest.approx(saved["params"], rel=1e-12)
+
+
+def test_gain_extended_with_output_error_is_a_clear_error(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(FEM + 'gain = "extended"\n')
+    code = main(["estimate", str(cfg), "--out", str(tmp_path / "b"), "-q"])
+    assert code != 0
+    assert "noise='measurement'" in capsys.readouterr().err
+
+
+def test_a_sweep_over_the_gain_runs_both_filters(tmp_path):
+    from lftid.analysis import sweep
+    from lftid.analysis.sweep import tasks_from_config
+
+    cfg = parse_config(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\n'
+                             '[sweep.grid]\n"estimate.gain" = ["steady", "extended"]\n')
+    result = sweep(tasks_from_config(cfg), scheduler="serial", out=tmp_path,
+                   meta={"config": cfg.data})
+    runs = {r["label"]["estimate.gain"]: r for r in result.runs}
+    assert set(runs) == {"steady", "extended"} and all(r["converged"] for r in runs.values())
+    ext, steady = runs["extended"]["estimate"], runs["steady"]["estimate"]
+    assert ext["options"]["gain"] == "extended"
+    assert "R[pos]" in ext["labels"] and "R[pos]" not in steady["labels"]

@@ -117,3 +117,17 @@ def test_an_unknown_convention_is_refused_naming_the_value_and_the_choices():
         parse_config(toml).build()
     ok = toml.replace('"sidpak"', '"sidpac"')
     assert parse_config(ok).build().config["estimate"]["coloured_residuals"] == "sidpac"
+
+
+def test_scaled_inverse_keeps_the_directions_only_the_units_make_weak():
+    from lftid.estimation.covariance import scaled_inverse
+
+    rng = np.random.default_rng(4)
+    B = rng.standard_normal((5, 5))
+    A = B @ B.T + 5 * np.eye(5)                  # well conditioned
+    D = np.diag([1e-6, 1.0, 1e3, 1e5, 1e7])      # units: variances beside derivatives
+    V = D @ A @ D                                # cond(V) ~ 1e26
+    exact = np.linalg.inv(D) @ np.linalg.inv(A) @ np.linalg.inv(D)
+    np.testing.assert_allclose(scaled_inverse(V), exact, rtol=1e-9)
+    # unscaled, the pseudo-inverse drops the weak directions: the first bound collapses
+    assert np.linalg.pinv(V)[0, 0] < 1e-3 * exact[0, 0]

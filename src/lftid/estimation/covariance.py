@@ -39,7 +39,7 @@ import numpy as np
 from .result import Flag
 
 __all__ = ["COLOURED_CONVENTIONS", "Uncertainty", "coloured_convention", "cramer_rao",
-           "noise_covariance", "not_identifiable", "uncertainty_from"]
+           "noise_covariance", "not_identifiable", "scaled_inverse", "uncertainty_from"]
 
 #: The conventions of the coloured-residual correction (the module's docstring).
 COLOURED_CONVENTIONS = ("morelli-klein", "sidpac")
@@ -250,6 +250,21 @@ def cramer_rao(labels: Sequence[str], values: np.ndarray, Yz: Sequence[np.ndarra
     return uncertainty_from(labels, values, V, Vinv @ F @ Vinv, R, convention,
                             relative_threshold=relative_threshold,
                             correlation_threshold=correlation_threshold)
+
+
+def scaled_inverse(V: np.ndarray) -> np.ndarray:
+    """``V^-1`` (pseudo-inverse) through ``V`` scaled to a unit diagonal.
+
+    Unknowns of many scales (measurement variances of 1e-8 beside
+    derivatives of 40) make ``V`` ill-conditioned in its units alone;
+    unscaled, :func:`numpy.linalg.pinv` drops as round-off the directions
+    that only the units made weak and the bounds collapse (the extended
+    filter error estimate of the HFB-320 record put ``Cmq``'s at 3e-4 of
+    the 0.72 it has). A zero diagonal entry is left unscaled.
+    """
+    d = np.sqrt(np.clip(np.diag(V), 0.0, None))
+    d = np.where(d > 0, d, 1.0)
+    return np.linalg.pinv(V / np.outer(d, d)) / np.outer(d, d)
 
 
 def uncertainty_from(labels: Sequence[str], values: np.ndarray, V: np.ndarray, P: np.ndarray,

@@ -56,7 +56,8 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              callback: Callable[[StepRecord], None] | None = None,
              per_record: PerRecordSpec = None,
              measured_states: str | Sequence[str] | Mapping[str, str] | None = None,
-             noise: str = "measurement", process_noise: object = None) -> Estimate:
+             noise: str = "measurement", process_noise: object = None,
+             gain: str = "steady") -> Estimate:
     """Estimate parameters and initial states by quasi-linearization.
 
     Minimises ``J = sum_i (y_i - yM_i)' Q_i (y_i - yM_i)`` (MATH.md eq. 5)
@@ -172,6 +173,13 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         With ``noise="process"``: the guess of the process-noise matrix F,
         ``{state: value}``, a diagonal (n,) or a matrix (n, n) whose
         non-zero entries are estimated.
+    gain : {"steady", "extended", "second-order"}
+        With ``noise="process"``: one steady-state gain for the record, or
+        an extended Kalman filter (a gain at every sample, for nonlinear
+        models whose process noise acts differently along the record; it
+        starts from the steady-state estimate and also estimates the
+        measurement-noise variances ``R[output]``), or that filter with the
+        second-order term of the prediction's mean.
 
     Returns
     -------
@@ -205,7 +213,10 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
             return estimate_from_options(
                 model, records, guess, process_noise=process_noise, free=free, x0=x0,
                 estimate_x0=estimate_x0, method=method, weights=weights, refine=refine,
-                tol=tol, max_steps=max_steps, callback=callback)
+                tol=tol, max_steps=max_steps, callback=callback, gain=gain)
+    if gain != "steady":
+        raise ValueError(f"`gain` = {gain!r} chooses the filter of noise='process'; with "
+                         "noise='measurement' there is none (leave it out).")
     opts = EstimateOptions(
         free=free, x0=x0, estimate_x0=estimate_x0, method=method, weights=weights,
         refine=refine, max_step=max_step, tol=tol, stop=stop, cost_tol=cost_tol,
@@ -214,7 +225,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         auto_rcond=auto_rcond, damping=damping, levenberg_marquardt=levenberg_marquardt,
         segments=segments, start=start, continuation=continuation, aids=aids,
         memory_limit=memory_limit, measured_states=measured_states, callback=callback,
-        per_record=per_record, noise=noise, process_noise=process_noise)
+        per_record=per_record, noise=noise, process_noise=process_noise, gain=gain)
     with one_blas_thread():
         return estimate_with(model, records, guess, opts)
 

@@ -183,9 +183,11 @@ class EstimateOptions:
     measured_states: Any = None
     callback: Callable[[Any], None] | None = field(default=None, compare=False)
     per_record: Any = None
-    # "process": the filter error method (lftid.estimation.filter_error), F's guess
+    # "process": the filter error method (lftid.estimation.filter_error), F's guess,
+    # and its filter: "steady" or "extended"
     noise: str = "measurement"
     process_noise: Any = None
+    gain: str = "steady"
 
     def __post_init__(self):
         # bytes; None: the default share of the memory available (see .budget)

@@ -233,10 +233,12 @@ class Estimate:
     process_noise : dict of str to float
         The filter error method (``noise="process"``): the estimated entries
         of the process-noise matrix ``F`` by label (``F[state]``); empty for
-        output error. ``noise_covariance`` is then the innovation covariance.
+        output error. ``noise_covariance`` is then the innovation covariance
+        (with ``options["gain"]`` "extended" or "second-order": the measurement-noise
+        covariance, its variances among ``labels`` as ``R[output]``).
     gain : ndarray, shape (n, r)
-        The filter error method's steady-state gain at the estimate; empty
-        for output error.
+        The filter error method's steady-state gain at the estimate (the
+        extended filter's mean gain); empty for output error.
     """
 
     params: dict[str, float]
@@ -327,7 +329,12 @@ class Estimate:
             else:  # fixed by the caller, or dropped where it vanished
                 lines.append(f"  {k:<16}{self.guess.get(k, float('nan')):>15.8g}{v:>16.8g}"
                              f"{'(fixed)':>12}")
-        if self.process_noise:
+        extended = self.options.get("gain") in ("extended", "second-order")
+        if extended:  # the extended filter's measurement-noise variances are unknowns
+            R = np.asarray(self.noise_covariance)
+            for i, o in enumerate(self.output_names):
+                lines.append(row(f"R[{o}]", "", float(R[i, i])))
+        if self.process_noise and not extended:
             R = np.asarray(self.noise_covariance)
             lines.append("  R (innovation covariance): diag [" + ", ".join(
                 f"{v:.6g}" for v in np.diag(R)) + "]" + ("" if np.allclose(R, np.diag(

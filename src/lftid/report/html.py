@@ -164,21 +164,33 @@ def _process_noise(est: Mapping[str, Any]) -> list[str]:
         return []
     se = est.get("standard_errors") or {}
     outs, states = list(est["output_names"]), list(est["state_names"])
+    gain = (est.get("options") or {}).get("gain", "steady")
+    extended = gain in ("extended", "second-order")
+    rows = dict(F)
+    R = np.asarray(est.get("noise_covariance") or [], dtype=float)
+    if extended and R.shape == (len(outs), len(outs)):  # its variances are unknowns too
+        rows.update({f"R[{o}]": float(R[i, i]) for i, o in enumerate(outs)})
     out = ["<h2>Process noise (filter error method)</h2>",
-           "<p>The residuals are the innovations of the steady-state filter. An entry of "
-           "<code>F</code> with no standard error was set to 0: the data show no process "
-           "noise there.</p>",
+           "<p>The residuals are the innovations of the "
+           + ((("second-order filter (an extended Kalman filter whose prediction keeps the "
+                "second-order mean term)" if gain == "second-order" else
+                "extended Kalman filter") + " (a gain and an innovation covariance at every "
+               "sample; <code>R</code> is the measurement-noise covariance)") if extended
+              else "steady-state filter")
+           + ". An entry of <code>F</code> with no standard error was set to 0: the data show "
+           "no process noise there.</p>",
            _table(["entry", "estimate", "std. error", "rel."],
                   [[k, _num(v), _num(se.get(k)), _relative(se.get(k), v) if k in se else ""]
-                   for k, v in F.items()], left=(0,))]
-    R = np.asarray(est.get("noise_covariance") or [], dtype=float)
+                   for k, v in rows.items()], left=(0,))]
     if R.shape == (len(outs), len(outs)):
-        out.append("<h3>Innovation covariance R</h3>")
+        out.append("<h3>" + ("Measurement-noise" if extended else "Innovation")
+                   + " covariance R</h3>")
         out.append(_table(["", *outs], [[o, *(_num(v) for v in row)]
                                         for o, row in zip(outs, R, strict=True)], left=(0,)))
     K = np.asarray(est.get("gain") or [], dtype=float)
     if K.shape == (len(states), len(outs)):
-        out.append("<h3>Steady-state gain K (state per output)</h3>")
+        out.append("<h3>" + ("Mean gain K over the record" if extended else
+                             "Steady-state gain K") + " (state per output)</h3>")
         out.append(_table(["", *outs], [[x, *(_num(v) for v in row)]
                                         for x, row in zip(states, K, strict=True)], left=(0,)))
     return out

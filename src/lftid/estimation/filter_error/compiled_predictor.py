@@ -46,21 +46,30 @@ def _lft_output(C1: np.ndarray, D11: np.ndarray, D12: np.ndarray, C2: np.ndarray
         out[i] = acc
 
 
+def _add(k: np.ndarray, forcing: np.ndarray, j: int, stage: int) -> None:
+    """``k += forcing[j, stage]`` (compiled)."""
+    for i in range(k.shape[0]):
+        k[i] += forcing[j, stage, i]
+
+
 def lft_filter_kernel(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndarray,
                       D21: np.ndarray, C1: np.ndarray, D11: np.ndarray, D12: np.ndarray,
                       u: np.ndarray, codes: np.ndarray, offsets: np.ndarray,
                       par: np.ndarray, x0: np.ndarray, K: np.ndarray, y: np.ndarray,
                       sample_nodes: np.ndarray, start: np.ndarray, mid: np.ndarray,
                       end: np.ndarray, h: np.ndarray, x_pred: np.ndarray, x_filt: np.ndarray,
-                      y_pred: np.ndarray, nu: np.ndarray, stages: np.ndarray) -> int:
+                      y_pred: np.ndarray, nu: np.ndarray, stages: np.ndarray,
+                      forcing: np.ndarray, forced: bool) -> int:
     """The predictor-corrector over one record (compiled); -1, or the sample it failed after.
 
     Fills ``x_pred, x_filt`` (N, n), ``y_pred, nu`` (N, r) and ``stages``
     (S, 4, n), the RK4 stage states of every step, as
     :func:`~.predictor._predict` does. ``u`` (E, m) holds the inputs at the
     evaluation points, ``sample_nodes`` (N,) each sample's node, ``K``
-    (n, r) the gain; the element's scalar forms are ``codes``, ``offsets``,
-    ``par`` as for :func:`lftid.numerics.rk4.rk4_lft_kernel`.
+    (N, n, r) the gain at every sample; the element's scalar forms are ``codes``, ``offsets``,
+    ``par`` as for :func:`lftid.numerics.rk4.rk4_lft_kernel`. With
+    ``forced``, ``forcing`` (S, 4, n) is added to the right-hand side at each
+    stage (:func:`~.predictor.run_filter`'s ``forcing``).
     """
     n = x0.shape[0]
     r = y.shape[1]
@@ -84,7 +93,7 @@ def lft_filter_kernel(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndar
         for i in range(n):
             acc = 0.0
             for j in range(r):
-                acc += K[i, j] * nu[k, j]
+                acc += K[k, i, j] * nu[k, j]
             x[i] = x[i] + acc
         x_filt[k] = x
         if k == N - 1:
@@ -94,15 +103,23 @@ def lft_filter_kernel(A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C2: np.ndar
             a = 0.5 * hj
             stages[j, 0] = x
             _rk4._lft_stage(A, B1, B2, C2, D21, u, codes, offsets, par, start[j], x, k1, p, q)
+            if forced:
+                _add(k1, forcing, j, 0)
             _rk4._axpy(x, a, k1, tmp)
             stages[j, 1] = tmp
             _rk4._lft_stage(A, B1, B2, C2, D21, u, codes, offsets, par, mid[j], tmp, k2, p, q)
+            if forced:
+                _add(k2, forcing, j, 1)
             _rk4._axpy(x, a, k2, tmp)
             stages[j, 2] = tmp
             _rk4._lft_stage(A, B1, B2, C2, D21, u, codes, offsets, par, mid[j], tmp, k3, p, q)
+            if forced:
+                _add(k3, forcing, j, 2)
             _rk4._axpy(x, hj, k3, tmp)
             stages[j, 3] = tmp
             _rk4._lft_stage(A, B1, B2, C2, D21, u, codes, offsets, par, end[j], tmp, k4, p, q)
+            if forced:
+                _add(k4, forcing, j, 3)
             if not _rk4._update(x, hj / 6.0, k1, k2, k3, k4, x, 0.0):
                 return k
     return -1
@@ -116,7 +133,7 @@ def _kernel() -> Callable | None:
     if not _COMPILED:
         if _rk4.kernels() is None:  # compiles, and rebinds, the simulator's helpers
             return None
-        compiled = compile_kernels(globals(), ("_lft_output",), ("lft_filter_kernel",))
+        compiled = compile_kernels(globals(), ("_lft_output", "_add"), ("lft_filter_kernel",))
         if compiled is None:
             return None
         _COMPILED.update(compiled)
@@ -124,7 +141,8 @@ def _kernel() -> Callable | None:
 
 
 def compiled_prediction(model: object, w: np.ndarray, x0: np.ndarray, K: np.ndarray,
-                        grid: Grid, ev: EvaluationPoints, y: np.ndarray
+                        grid: Grid, ev: EvaluationPoints, y: np.ndarray,
+                        forcing: np.ndarray | None = None
                         ) -> tuple[np.ndarray, ...] | None:
     """``x_pred, x_filt, y_pred, nu, stages`` by the compiled loop; None where it does not apply.
 
@@ -160,9 +178,12 @@ def compiled_prediction(model: object, w: np.ndarray, x0: np.ndarray, K: np.ndar
     failed = int(kernel(loop.A, loop.B1, loop.B2, loop.C2, loop.D21, C1, D11, D12,
                         np.ascontiguousarray(ev.u, dtype=float), codes, offsets, par,
                         np.ascontiguousarray(x0, dtype=float),
-                        np.ascontiguousarray(K, dtype=float),
+                        np.ascontiguousarray(K if K.ndim == 3 else
+                                             np.broadcast_to(K, (N, *K.shape)), dtype=float),
                         np.ascontiguousarray(y, dtype=float), *idx,
-                        np.asarray(grid.h, dtype=float), x_pred, x_filt, y_pred, nu, stages))
+                        np.asarray(grid.h, dtype=float), x_pred, x_filt, y_pred, nu, stages,
+                        np.zeros((0, 4, n)) if forcing is None else
+                        np.ascontiguousarray(forcing, dtype=float), forcing is not None))
     if failed >= 0:
         raise FloatingPointError(f"the filter's prediction became non-finite after sample "
                                  f"{failed} (t = {float(ev.t[grid.sample_nodes[failed]]):.6g}"

@@ -37,7 +37,8 @@ def check_noise(noise: object, process_noise: object) -> bool:
 def estimate_from_options(model: Model, records: Record | Sequence[Record], guess: ParamsLike,
                           *, process_noise: object, free: Sequence[str] | None, x0: object,
                           estimate_x0: object, method: object, weights: object, refine: int,
-                          tol: float, max_steps: int, callback: Callable | None) -> Estimate:
+                          tol: float, max_steps: int, callback: Callable | None,
+                          gain: str = "steady") -> Estimate:
     """:func:`lftid.estimate` with ``noise="process"``: its options mapped onto this method.
 
     ``weights`` must be None or ``"ml"`` (``R`` is estimated, diagonal);
@@ -52,4 +53,4 @@ def estimate_from_options(model: Model, records: Record | Sequence[Record], gues
                                  free=free, x0=x0, estimate_x0=estimate_x0, method=method,
                                  refine=refine, tol=tol,
                                  max_iterations=max(1, int(max_steps) // steps),
-                                 callback=callback)
+                                 callback=callback, gain=gain)

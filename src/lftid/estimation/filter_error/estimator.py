@@ -56,12 +56,13 @@ from ...models.base import Model
 from ...numerics.threads import one_blas_thread
 from ...record import Record
 from ...status import Status
-from ..covariance import cramer_rao, uncertainty_from
+from ..covariance import cramer_rao, scaled_inverse, uncertainty_from
 from ..lstsq import SingularInformationError, solve_step
 from ..procedures import get_procedure
 from ..records import as_records, outputs_for
 from ..result import Estimate, StepRecord
 from .bounds import information_with_r_estimated
+from .extended_estimator import _RM_FLOOR, refine_extended
 from .gain import GainError
 from .noise import compensate, noise_structure
 from .predictor import FilterRun, innovation_cost, innovation_covariance
@@ -187,7 +188,8 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
                           x0: object = None, estimate_x0: str | Sequence[str] = "none",
                           method: str = "ql2", noise_covariance: object = "auto",
                           refine: int = 2, tol: float = 1e-6, max_iterations: int = 50,
-                          callback: Callable[[StepRecord], None] | None = None) -> Estimate:
+                          callback: Callable[[StepRecord], None] | None = None,
+                          gain: str = "steady") -> Estimate:
     """Estimate parameters and process noise by the filter error method (FEM.md).
 
     Minimises ``J = 1/2 sum_k nu_k' R^-1 nu_k + N/2 ln det R`` over the
@@ -229,6 +231,18 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
     max_iterations : int
     callback : callable, optional
         Called with each :class:`~lftid.estimation.result.StepRecord`.
+    gain : {"steady", "extended", "second-order"}
+        ``"steady"``: one gain for the record, from the system linearized
+        over it (the iteration of the module's docstring). ``"extended"``:
+        that estimate, then an extended Kalman filter's likelihood maximised
+        from it (:mod:`.extended_estimator`): a gain and an innovation
+        covariance at every sample, for nonlinear models whose process
+        noise acts differently along the record. Its unknowns add the
+        measurement-noise variances ``R[output]``; ``noise_covariance`` is
+        then that measurement-noise covariance, ``gain`` the mean gain.
+        ``"second-order"``: the same with the prediction's mean carrying the
+        second-order term ``1/2 tr(H_f P)`` (:func:`.extended.second_order_forcing`),
+        which the extended filter leaves out.
 
     Returns
     -------
@@ -246,6 +260,12 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
         Bad options or records, naming them.
     """
     procedure = get_procedure(method)
+    if gain not in ("steady", "extended", "second-order"):
+        raise ValueError(f"`gain` must be 'steady', 'extended' or 'second-order', got "
+                         f"{gain!r}.")
+    if gain != "steady" and not isinstance(noise_covariance, str):
+        raise ValueError(f"`gain={gain!r}` estimates the measurement-noise covariance; "
+                         "`noise_covariance` must be 'auto', 'diagonal' or 'full'.")
     if procedure.name not in ("ql2", "tangent-hyperbolas", "kogan"):
         raise ValueError(f"the filter error method offers `method` 'ql2', 'tangent-hyperbolas' "
                          f"('th') and 'kogan', not {procedure.name!r}.")
@@ -261,8 +281,20 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
     guess_d = dict(zip(model.parameter_names, map(float, pt.w), strict=True))
     guess_d.update(zip(s.noise.labels, map(float, s.noise.values(pt.F)), strict=True))
     with one_blas_thread(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return _iterate(s, pt, R_fixed, structure, procedure.name, tol, int(max_iterations),
-                        callback, guess_d)
+        est, s, pt, R, runs = _iterate(s, pt, R_fixed, structure, procedure.name, tol,
+                                       int(max_iterations), callback, guess_d)
+        if gain == "steady" or est.status == Status.DIVERGED:
+            return est
+        return refine_extended(s, pt, runs, _measurement_variances(s, pt, R, runs),
+                               procedure.name, tol, int(max_iterations), est,
+                               second_order=gain == "second-order")
+
+
+def _measurement_variances(s: _Setup, pt: _Point, R: np.ndarray, runs: list[FilterRun]
+                           ) -> np.ndarray:
+    """The extended filter's first ``R_m``: ``diag(R - C P C')`` of the steady gain, floored."""
+    g = _gain(s, [r.x_pred for r in runs], pt, R, derivatives=False)[0]
+    return np.maximum(np.diag(g.measurement_noise), _RM_FLOOR * np.diag(R))
 
 
 def _step_record(s: _Setup, pt: _Point, delta: np.ndarray, sol, R: np.ndarray, n_steps: int,
@@ -286,8 +318,9 @@ def _taken(rec: StepRecord, s: _Setup, pt: _Point) -> StepRecord:
 
 def _iterate(s: _Setup, pt: _Point, R_fixed: np.ndarray | None, structure: str, method: str,
              tol: float, max_iterations: int, callback: Callable | None,
-             guess: dict[str, float]) -> Estimate:
-    """The iteration of the module's docstring, and the estimate where it ends."""
+             guess: dict[str, float]
+             ) -> tuple[Estimate, _Setup, _Point, np.ndarray, list[FilterRun]]:
+    """The iteration of the module's docstring: the estimate where it ends, and its point."""
     t0 = time.perf_counter()
     warnings: list[str] = []
     pt, R, refs, g, runs, notes = _consistent_start(s, pt, R_fixed, structure)
@@ -369,7 +402,7 @@ def _iterate(s: _Setup, pt: _Point, R_fixed: np.ndarray | None, structure: str, 
     est = _result(s, pt, R, runs, status, message, method, n_it, history, cost_initial,
                   guess, warnings, structure)
     est.process_noise.update({k: 0.0 for k in dropped})
-    return est
+    return est, s, pt, R, runs
 
 
 def _result(s: _Setup, pt: _Point, R: np.ndarray, runs: list[FilterRun], status: Status,
@@ -394,7 +427,7 @@ def _result(s: _Setup, pt: _Point, R: np.ndarray, runs: list[FilterRun], status:
                                                           for r in sens], None)
         else:  # R estimated too: its share of the information is not the unknowns'
             V = information_with_r_estimated(s, pt, g, dK, R, _structure(structure, pt))
-            unc = uncertainty_from(labels, values, V, np.linalg.pinv(V), R)
+            unc = uncertainty_from(labels, values, V, scaled_inverse(V), R)
         cov, se, corr, flags = unc.covariance, unc.standard_errors, unc.correlation, unc.flags
         gain = g.K
         kc = np.diag(g.KC)
@@ -424,7 +457,9 @@ def _result(s: _Setup, pt: _Point, R: np.ndarray, runs: list[FilterRun], status:
         options=dict(noise="process", method=method, free=[model.parameter_names[i]
                                                           for i in s.w_free],
                      process_noise=pt.F.tolist(), noise_covariance=structure,
-                     estimate_x0=[[model.state_names[i] for i in f] for f in s.x_free]),
+                     estimate_x0=[[model.state_names[i] for i in f] for f in s.x_free],
+                     refine=int(np.diff(s.grids[0].sample_nodes[:2])[0])
+                     if s.grids[0].sample_nodes.size > 1 else 1),
         labels=labels, covariance=cov,
         standard_errors=dict(zip(labels, map(float, se), strict=True)), correlation=corr,
         noise_covariance=R, det_r=float(np.linalg.det(R)), flags=list(flags),

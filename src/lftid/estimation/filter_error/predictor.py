@@ -20,6 +20,10 @@ RK4 of the variational system), through the correction by
 
 with ``dK/dp`` from :meth:`.gain.Gain.derivative`. All columns are carried
 together: one model evaluation per stage serves every column.
+
+The gain is one matrix for the steady-state filter, or one per sample
+(``K_k``, with ``dK_k/dp``) for the extended filter of :mod:`.extended`;
+the same equations hold with ``K_k`` in place of ``K``.
 """
 
 from __future__ import annotations
@@ -51,6 +55,9 @@ class FilterRun:
         Innovations ``z_k - g(x~_k)``: the residuals of the method.
     dnu : ndarray, shape (N, r, c), or None
         Their sensitivities to the unknowns, where asked for.
+    stages : ndarray, shape (S, 4, n), or None
+        The RK4 stage states of every step of the prediction (where the
+        extended filter linearizes).
     """
 
     x_pred: np.ndarray
@@ -58,11 +65,13 @@ class FilterRun:
     y_pred: np.ndarray
     nu: np.ndarray
     dnu: np.ndarray | None = None
+    stages: np.ndarray | None = None
 
 
 def run_filter(model: Model, w: np.ndarray, x0: np.ndarray, K: np.ndarray, grid: Grid,
                ev: EvaluationPoints, y: np.ndarray, *, w_columns: np.ndarray | None = None,
-               dK: np.ndarray | None = None, x_columns: np.ndarray | None = None) -> FilterRun:
+               dK: np.ndarray | None = None, x_columns: np.ndarray | None = None,
+               forcing: np.ndarray | None = None) -> FilterRun:
     """Run the predictor-corrector, with the innovations' sensitivities if ``dK`` is given.
 
     The values run first, sample by sample: as one compiled loop for an
@@ -82,44 +91,56 @@ def run_filter(model: Model, w: np.ndarray, x0: np.ndarray, K: np.ndarray, grid:
         Parameters.
     x0 : ndarray, shape (n,)
         Initial state (the first prediction).
-    K : ndarray, shape (n, r)
-        Steady-state gain.
+    K : ndarray, shape (n, r) or (N, n, r)
+        Steady-state gain, or one gain per sample.
     grid, ev : Grid, EvaluationPoints
         The record's integration grid and evaluation points.
     y : ndarray, shape (N, r)
         Measurements ``z_k``.
     w_columns : ndarray of int, shape (cw,), optional
         Parameters that are unknowns: the first ``cw`` columns.
-    dK : ndarray, shape (c, n, r), optional
-        ``dK/dp_j`` for every unknown; asks for the sensitivities.
+    dK : ndarray, shape (c, n, r) or (N, c, n, r), optional
+        ``dK/dp_j`` for every unknown (per sample with a per-sample gain);
+        asks for the sensitivities.
     x_columns : ndarray of int, shape (cx,), optional
         Initial states that are unknowns: the last ``cx`` columns.
+    forcing : ndarray, shape (S, 4, n), optional
+        A known term added to the right-hand side at each RK4 stage of the
+        prediction (the second-order filter's mean correction,
+        :mod:`.extended`); the sensitivities take it as fixed.
 
     Raises
     ------
     FloatingPointError
         The prediction became non-finite.
     """
-    fast = compiled_prediction(model, w, x0, K, grid, ev, y)
+    fast = compiled_prediction(model, w, x0, K, grid, ev, y, forcing)
     fn = None if fast is not None or model.explicit_loop(w) is not None else \
         model.float_rhs(check=(float(ev.t[0]), np.asarray(x0, dtype=float), w, ev.u[0]))
     if fast is not None:
         x_pred, x_filt, y_pred, nu, stages = fast
     elif fn is not None:
-        x_pred, x_filt, y_pred, nu, stages = _predict_floats(fn, model, w, x0, K, grid, ev, y)
+        x_pred, x_filt, y_pred, nu, stages = _predict_floats(fn, model, w, x0, K, grid, ev, y,
+                                                             forcing)
     else:
         x_pred, x_filt, y_pred, nu, stages = _predict(_rhs(model, w, ev, x0), model, w, x0, K,
-                                                      grid, ev, y)
+                                                      grid, ev, y, forcing)
     if dK is None:
-        return FilterRun(x_pred, x_filt, y_pred, nu)
+        return FilterRun(x_pred, x_filt, y_pred, nu, None, stages)
     dnu = _sensitivities(model, w, K, grid, ev, x_pred, nu, stages, dK, w_columns, x_columns)
-    return FilterRun(x_pred, x_filt, y_pred, nu, dnu)
+    return FilterRun(x_pred, x_filt, y_pred, nu, dnu, stages)
 
 
 def _predict(f: Callable[[int, np.ndarray], np.ndarray], model: Model, w: np.ndarray,
-             x0: np.ndarray, K: np.ndarray, grid: Grid, ev: EvaluationPoints, y: np.ndarray
-             ) -> tuple[np.ndarray, ...]:
+             x0: np.ndarray, K: np.ndarray, grid: Grid, ev: EvaluationPoints, y: np.ndarray,
+             forcing: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """The values of the predictor-corrector on arrays: ``x_pred, x_filt, y_pred, nu, stages``."""
+    if forcing is not None:
+        g = f
+
+        def f(i: int, x: np.ndarray, j: int = 0, s: int = 0) -> np.ndarray:
+            return g(i, x) + forcing[j, s]
+
     n, N = x0.size, y.shape[0]
     x_pred, x_filt = np.empty((N, n)), np.empty((N, n))
     y_pred, nu = np.empty((N, y.shape[1])), np.empty_like(y)
@@ -131,7 +152,7 @@ def _predict(f: Callable[[int, np.ndarray], np.ndarray], model: Model, w: np.nda
         x_pred[k] = x
         y_pred[k] = model.output(ev.t[sk:sk + 1], x[None, :], w, ev.u[sk:sk + 1])[0]
         nu[k] = y[k] - y_pred[k]
-        x = x + K @ nu[k]
+        x = x + (K[k] if K.ndim == 3 else K) @ nu[k]
         x_filt[k] = x
         if k == N - 1:
             break
@@ -139,13 +160,13 @@ def _predict(f: Callable[[int, np.ndarray], np.ndarray], model: Model, w: np.nda
             h = h_all[j]
             st = stages[j]
             st[0] = x
-            k1 = f(ev.start[j], x)
+            k1 = f(ev.start[j], x) if forcing is None else f(ev.start[j], x, j, 0)
             st[1] = x + 0.5 * h * k1
-            k2 = f(ev.mid[j], st[1])
+            k2 = f(ev.mid[j], st[1]) if forcing is None else f(ev.mid[j], st[1], j, 1)
             st[2] = x + 0.5 * h * k2
-            k3 = f(ev.mid[j], st[2])
+            k3 = f(ev.mid[j], st[2]) if forcing is None else f(ev.mid[j], st[2], j, 2)
             st[3] = x + h * k3
-            k4 = f(ev.end[j], st[3])
+            k4 = f(ev.end[j], st[3]) if forcing is None else f(ev.end[j], st[3], j, 3)
             x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         _check_finite(x, k, ev.t[nodes[k]])
     return x_pred, x_filt, y_pred, nu, stages
@@ -162,7 +183,8 @@ def _float_output(hn: Callable[..., list[float]], r: int, t: float, x: list[floa
 
 def _predict_floats(fn: Callable[..., list[float]], model: Model, w: np.ndarray,
                     x0: np.ndarray, K: np.ndarray, grid: Grid, ev: EvaluationPoints,
-                    y: np.ndarray) -> tuple[np.ndarray, ...]:
+                    y: np.ndarray, forcing: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, ...]:
     """:func:`_predict` with the state and the RK4 stages on Python floats.
 
     For a model with :meth:`~lftid.models.base.Model.float_rhs`: a numpy call
@@ -179,13 +201,17 @@ def _predict_floats(fn: Callable[..., list[float]], model: Model, w: np.ndarray,
     start, mid, end = ev.start.tolist(), ev.mid.tolist(), ev.end.tolist()
     nodes, hl = grid.sample_nodes.tolist(), grid.h.tolist()
     Kl, yl = K.tolist(), y.tolist()
+    per_sample = K.ndim == 3
     nan = [float("nan")] * n
 
-    def f(i: int, x: list[float]) -> list[float]:
+    fl = None if forcing is None else forcing.tolist()
+
+    def f(i: int, x: list[float], j: int = 0, s: int = 0) -> list[float]:
         try:
-            return fn(tl[i], *x, *wl, *ul[i])
+            out = fn(tl[i], *x, *wl, *ul[i])
         except (ArithmeticError, ValueError, TypeError):
             return nan
+        return out if fl is None else [a + b for a, b in zip(out, fl[j][s], strict=True)]
 
     x_pred, x_filt, y_pred, nu, stages = [], [], [], [], []
     x = [float(v) for v in x0]
@@ -197,19 +223,20 @@ def _predict_floats(fn: Callable[..., list[float]], model: Model, w: np.ndarray,
         e = [a - b for a, b in zip(yl[k], yk, strict=True)]
         y_pred.append(yk)
         nu.append(e)
-        x = [xi + sum(Ki[i] * e[i] for i in range(len(e))) for xi, Ki in zip(x, Kl, strict=True)]
+        x = [xi + sum(Ki[i] * e[i] for i in range(len(e)))
+             for xi, Ki in zip(x, Kl[k] if per_sample else Kl, strict=True)]
         x_filt.append(x)
         if k == N - 1:
             break
         for j in range(nodes[k], nodes[k + 1]):
             h = hl[j]
-            k1 = f(start[j], x)
+            k1 = f(start[j], x, j, 0)
             s1 = [a + 0.5 * h * b for a, b in zip(x, k1, strict=True)]
-            k2 = f(mid[j], s1)
+            k2 = f(mid[j], s1, j, 1)
             s2 = [a + 0.5 * h * b for a, b in zip(x, k2, strict=True)]
-            k3 = f(mid[j], s2)
+            k3 = f(mid[j], s2, j, 2)
             s3 = [a + h * b for a, b in zip(x, k3, strict=True)]
-            k4 = f(end[j], s3)
+            k4 = f(end[j], s3, j, 3)
             stages.append((x, s1, s2, s3))
             x = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                  for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
@@ -257,7 +284,7 @@ def _sensitivities(model: Model, w: np.ndarray, K: np.ndarray, grid: Grid,
                    stages: np.ndarray, dK: np.ndarray, w_columns: np.ndarray | None,
                    x_columns: np.ndarray | None) -> np.ndarray:
     """``d nu / dp`` (N, r, c) along the run: RK4 of ``S' = fx S + fw`` and the correction."""
-    n, c = x_pred.shape[1], dK.shape[0]
+    n, c = x_pred.shape[1], dK.shape[-3]
     N = nu.shape[0]
     wc = np.zeros(0, dtype=int) if w_columns is None else np.asarray(w_columns, dtype=int)
     xc = np.zeros(0, dtype=int) if x_columns is None else np.asarray(x_columns, dtype=int)
@@ -278,7 +305,8 @@ def _sensitivities(model: Model, w: np.ndarray, K: np.ndarray, grid: Grid,
     hwc = np.zeros((N, r, c))
     hwc[:, :, :wc.size] = hw
     G = np.eye(n) - K @ hx                                # (N, n, n): S + K dn, in S
-    g = np.einsum("cnr,kr->knc", dK, nu) - K @ hwc        # its constant part, (N, n, c)
+    g = np.einsum("cnr,kr->knc" if dK.ndim == 3 else "kcnr,kr->knc", dK, nu) - K @ hwc
+    # ... g is its constant part, (N, n, c)
     if N > 1:
         T, U = _sample_maps(fx, fw, h_all, nodes, c)      # (N-1, n, n), (N-1, n, c)
         M, V = T @ G[:-1], T @ g[:-1] + U

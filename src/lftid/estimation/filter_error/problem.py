@@ -130,7 +130,7 @@ def _runs(s: _Setup, pt: _Point, g: Gain, dK: np.ndarray | None) -> list[FilterR
         if dK is not None:
             full = np.zeros((*run.dnu.shape[:2], dK.shape[0]))
             full[:, :, cols] = run.dnu
-            run = FilterRun(run.x_pred, run.x_filt, run.y_pred, run.nu, full)
+            run = FilterRun(run.x_pred, run.x_filt, run.y_pred, run.nu, full, run.stages)
         out.append(run)
     return out
 
