@@ -323,3 +323,24 @@ def test_filter_states_refuse_an_output_error_estimate_and_a_wrong_record_count(
                             noise="process", process_noise={"alpha": 0.03}, max_steps=1)
     with pytest.raises(ValueError, match="holds 2 records"):
         filter_states(model, fe_est, [cubic_record, cubic_record])
+
+
+def test_a_vanishing_measurement_variance_is_held_at_its_bound_with_a_warning():
+    # two 10 s records with their initial states estimated: the likelihood drives
+    # R[alpha] towards 0 (the data do not separate alpha's measurement noise from the
+    # process noise on alpha'); unheld, S_0 = R_m lost its conditioning and the
+    # iteration reported overflowing sensitivities
+    recs = short_period_records(2, variant="cubic", process_noise=0.03, n_samples=501,
+                                duration=10.0, seed=5)
+    guess = {k: 1.05 * v for k, v in SHORT_PERIOD_CUBIC_TRUE.items()}
+    kw = dict(x0={"alpha": 0.01, "q": 0.0}, estimate_x0="all", noise="process",
+              process_noise={"alpha": 0.005})
+    est = lftid.estimate(short_period_cubic(), recs, guess, gain="extended", **kw)
+    assert est.converged, est.message
+    assert any("alpha is held at its lower bound" in w for w in est.warnings)
+    # the bound: that fraction of the steady-state estimate's innovation variance
+    steady = lftid.estimate(short_period_cubic(), recs, guess, **kw)
+    bound = xe._RM_BOUND * steady.noise_covariance[0, 0]
+    assert est.noise_covariance[0, 0] == pytest.approx(bound, rel=1e-12)
+    assert est.noise_covariance[1, 1] > 10 * bound   # q's is not at its bound
+    assert np.all(np.isfinite(list(est.standard_errors.values())))

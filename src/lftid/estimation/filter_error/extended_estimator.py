@@ -23,8 +23,11 @@ Gauss-Newton does for output error. "kogan" (MATH.md 4.3) takes a second step
 with the rows' ``a`` at the midpoint ``p + D/2`` of the first step ``D``,
 "tangent-hyperbolas" (MATH.md 4.2) with ``a(p) + 1/2 d/de a(p + e D)`` by
 a central difference; the weights ``L_k`` and ``b`` stay those at ``p``.
-The step is halved while it raises ``L`` or leaves a variance of ``R_m``
-non-positive. The Cramer-Rao bounds are ``(A'A)^-1`` at the estimate.
+The step is halved while it raises ``L``; a variance of ``R_m`` it would take
+below :data:`_RM_BOUND` of that output's steady-state innovation variance is
+held there (the data do not separate that output's measurement noise from
+the process noise: the counterpart of the steady method's ``diag(K C) <= 1``),
+with a warning. The Cramer-Rao bounds are ``(A'A)^-1`` at the estimate.
 
 The iteration starts from the steady-state method's estimate (which brings
 the safeguards that make it converge from poor guesses), with ``R_m`` the
@@ -56,6 +59,10 @@ __all__ = ["refine_extended"]
 _TH_EPS = 1e-3  # relative step of the central difference along D (tangent hyperbolas)
 _HALVINGS = 12
 _RM_FLOOR = 1e-3  # R_m's start is at least this fraction of the innovation variance
+#: R_m's variances are held at or above this fraction of the steady-state innovation
+#: variance: below it the filter follows that measurement (the steady method's bound
+#: diag(K C) = 1), and S_k, which is R_m at the first sample, loses its conditioning.
+_RM_BOUND = 1e-4
 
 
 @dataclass(frozen=True)
@@ -219,7 +226,9 @@ def refine_extended(s: _Setup, pt: _Point, refs: list[FilterRun], rm: np.ndarray
     so = bool(second_order)
     name = "second-order filter" if so else "extended filter"
     labels = _labels(s)
-    q = _XPoint(pt, np.asarray(rm, dtype=float))
+    floor = _RM_BOUND * np.diag(np.asarray(start.noise_covariance, dtype=float))
+    q = _XPoint(pt, np.maximum(np.asarray(rm, dtype=float), floor))
+    held: set[int] = set()
     history = list(start.history)
     warnings = [*start.warnings, f"the {name} started from the steady-state "
                 f"estimate after {start.n_iterations} iterations"]
@@ -238,6 +247,10 @@ def refine_extended(s: _Setup, pt: _Point, refs: list[FilterRun], rm: np.ndarray
             delta, new_fs, new = sol.delta, None, q
             for _ in range(_HALVINGS):
                 new = q.moved(s, delta)
+                low = new.rm < floor
+                if np.any(low):  # held at the bound
+                    held.update(np.flatnonzero(low).tolist())
+                    new = _XPoint(new.base, np.maximum(new.rm, floor))
                 if np.all(new.rm > 0):
                     try:
                         cand = _filter(s, new, refs, False, so)
@@ -273,6 +286,13 @@ def refine_extended(s: _Setup, pt: _Point, refs: list[FilterRun], rm: np.ndarray
         status, message = Status.DIVERGED, f"{name}: {exc}"
     except (FloatingPointError, np.linalg.LinAlgError) as exc:
         status, message = Status.DIVERGED, f"{name}: {exc}"
+    at_bound = [s.model.output_names[i] for i in sorted(held) if q.rm[i] <= floor[i] * 1.000001]
+    if at_bound:
+        warnings.append("the measurement-noise variance of " + ", ".join(at_bound) + " is held "
+                        f"at its lower bound ({_RM_BOUND:g} of the innovation variance): the "
+                        "data do not separate that output's measurement noise from the process "
+                        "noise, and the filter follows its measurement (the steady-state "
+                        "method's diag(K C) = 1)")
     return _result(s, q, [f.run for f in fs], status, message, method, n_it, history, start,
                    warnings, labels, so)
 
