@@ -17,9 +17,10 @@ on two sets of rows per sample, with ``L_k' L_k = S_k^-1``:
     covariance   a = vec(L_k dS_k L_k') / sqrt 2, b = vec(L_k nu_k nu_k' L_k' - I) / sqrt 2
 
 ``A'A`` is then the Fisher information ``sum dnu' S^-1 dnu + 1/2 tr(S^-1
-dS_i S^-1 dS_j)`` and ``A'b`` minus the gradient of ``L``: the step is exact
-for the score and takes the expected information for the Hessian, as
-Gauss-Newton does for output error. "kogan" (MATH.md 4.3) takes a second step
+dS_i S^-1 dS_j)`` and ``A'b`` minus the gradient of ``L`` along the
+reference (what that leaves out: :mod:`.extended`): the step takes the
+expected information for the Hessian, as Gauss-Newton does for output
+error. "kogan" (MATH.md 4.3) takes a second step
 with the rows' ``a`` at the midpoint ``p + D/2`` of the first step ``D``,
 "tangent-hyperbolas" (MATH.md 4.2) with ``a(p) + 1/2 d/de a(p + e D)`` by
 a central difference; the weights ``L_k`` and ``b`` stay those at ``p``.
@@ -54,7 +55,7 @@ from .extended import (
 from .predictor import FilterRun, run_filter
 from .problem import _Point, _Setup
 
-__all__ = ["refine_extended"]
+__all__ = ["likelihood", "refine_extended"]
 
 _TH_EPS = 1e-3  # relative step of the central difference along D (tangent hyperbolas)
 _HALVINGS = 12
