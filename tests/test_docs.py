@@ -34,6 +34,10 @@ that these tests can check it:
   by an earlier command under ``out/``). The README's links resolve (the
   site's pages are checked by ``mkdocs build --strict``).
 * No page speaks of the project's issue numbers.
+* A block whose code names ``hfb320`` needs the flight data kept beside
+  the repository (``shared/data/flight/hfb320``, or ``$LFTID_SHARED``);
+  where they are absent it is skipped with the blocks that continue it,
+  and so is an example script that reads them.
 """
 
 from __future__ import annotations
@@ -89,11 +93,19 @@ def test_python_blocks_run_alone_and_print_what_they_show(page, tmp_path, monkey
     (tmp_path / "examples").symlink_to(EXAMPLES)
     namespace: dict = {}
     problems = []
+    skipped = False  # a block that needs the HFB-320 data, where it is absent, and its sequels
+    ran = 0
     for i, block in enumerate(page_blocks):
         if block.kind != "python":
             continue
-        if "<!-- continues -->" not in block.before:
+        continues = "<!-- continues -->" in block.before
+        if not continues:
             namespace = {"__name__": "__main__"}
+            skipped = False
+        if skipped or ("hfb320" in block.code and not _hfb320_data_present()):
+            skipped = True  # the shared flight data live beside the repository, not in it
+            continue
+        ran += 1
         out = io.StringIO()
         with contextlib.redirect_stdout(out):
             try:
@@ -111,6 +123,9 @@ def test_python_blocks_run_alone_and_print_what_they_show(page, tmp_path, monkey
         if problem is not None:
             problems.append(f"{block.where} (output at {shown.where}): {problem}")
     assert not problems, "\n\n".join(problems)
+    if not ran:
+        pytest.skip(f"{page}: every block needs the HFB-320 flight data, which is not here "
+                    "(shared/data/flight/hfb320 beside the repository, or $LFTID_SHARED)")
 
 
 #: Example scripts that take more than about 10 s: their output is compared by ``make bench``.
