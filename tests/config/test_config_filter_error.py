@@ -97,16 +97,20 @@ def test_gain_extended_with_output_error_is_a_clear_error(tmp_path, capsys):
     assert "noise='measurement'" in capsys.readouterr().err
 
 
-def test_a_sweep_over_the_gain_runs_both_filters(tmp_path):
+def test_a_sweep_over_the_gain_runs_every_filter(tmp_path):
     from lftid.analysis import sweep
     from lftid.analysis.sweep import tasks_from_config
 
     cfg = parse_config(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\n'
-                             '[sweep.grid]\n"estimate.gain" = ["steady", "extended"]\n')
+                             '[sweep.grid]\n"estimate.gain" = ["steady", "extended", '
+                             '"second-order"]\n')
     result = sweep(tasks_from_config(cfg), scheduler="serial", out=tmp_path,
                    meta={"config": cfg.data})
     runs = {r["label"]["estimate.gain"]: r for r in result.runs}
-    assert set(runs) == {"steady", "extended"} and all(r["converged"] for r in runs.values())
-    ext, steady = runs["extended"]["estimate"], runs["steady"]["estimate"]
-    assert ext["options"]["gain"] == "extended"
-    assert "R[pos]" in ext["labels"] and "R[pos]" not in steady["labels"]
+    assert set(runs) == {"steady", "extended", "second-order"}
+    assert all(r["converged"] for r in runs.values())
+    steady = runs["steady"]["estimate"]
+    for gain in ("extended", "second-order"):
+        est = runs[gain]["estimate"]
+        assert est["options"]["gain"] == gain
+        assert "R[pos]" in est["labels"] and "R[pos]" not in steady["labels"]

@@ -259,8 +259,8 @@ def scaled_inverse(V: np.ndarray) -> np.ndarray:
     derivatives of 40) make ``V`` ill-conditioned in its units alone;
     unscaled, :func:`numpy.linalg.pinv` drops as round-off the directions
     that only the units made weak and the bounds collapse (the extended
-    filter error estimate of the HFB-320 record put ``Cmq``'s at 3e-4 of
-    the 0.72 it has). A zero diagonal entry is left unscaled.
+    filter error estimate of the HFB-320 record put ``Cmq``'s at 2.5e-4,
+    against the 0.72 it has). A zero diagonal entry is left unscaled.
     """
     d = np.sqrt(np.clip(np.diag(V), 0.0, None))
     d = np.where(d > 0, d, 1.0)

@@ -344,3 +344,23 @@ def test_a_vanishing_measurement_variance_is_held_at_its_bound_with_a_warning():
     assert est.noise_covariance[0, 0] == pytest.approx(bound, rel=1e-12)
     assert est.noise_covariance[1, 1] > 10 * bound   # q's is not at its bound
     assert np.all(np.isfinite(list(est.standard_errors.values())))
+
+
+def test_second_order_term_of_a_state_space_model_equals_the_lfts(cubic_record):
+    # the same plant written as equations: the term comes from each kind's own Jacobian
+    # derivative, so the two must agree at the same stages and covariances
+    from lftid.estimation.filter_error.extended import second_order_forcing
+
+    lft, s, pt, runs = _setup_at_truth(cubic_record)
+    ss = lftid.StateSpaceModel(
+        {"alpha": "Za*alpha + q + Zd*de", "q": "Ma*alpha + Ma3*alpha**3 + Mq*q + Md*de"},
+        {"alpha": "alpha", "q": "q"}, inputs=["de"], parameters=NAMES)
+    assert list(ss.parameter_names) == list(lft.parameter_names)
+    q = xe._XPoint(pt, np.array([1e-6, 4e-6]))
+    tv = xe._filter(s, q, runs, False)[0].gain
+    FF = np.diag([0.03**2, 0.0])
+    args = (pt.w, s.grids[0], s.evs[0], runs[0].stages, tv, FF)
+    c_lft = second_order_forcing(lft, *args)
+    c_ss = second_order_forcing(ss, *args)
+    assert np.abs(c_lft).max() > 0
+    np.testing.assert_allclose(c_ss, c_lft, rtol=1e-10, atol=1e-16)

@@ -17,9 +17,12 @@ carries the prediction-error covariance along the record instead:
 at its stage states (the exact linearization of the discrete mean map, the
 same matrix the sensitivities use, :func:`.predictor._sample_maps`);
 ``Q_k`` is the noise integral ``int Phi F F' Phi' ds`` over the interval,
-as RK4 of ``Q' = A Q + Q A' + F F'`` from zero on the same stages (a
-trapezoidal rule was tried first: its ``Q_qq``, which grows as ``dt^3``
-through the coupling, came out 1.5 times too large). ``P_0 = 0``: the
+as RK4 of ``Q' = A Q + Q A' + F F'`` from zero on the same stages. (A
+trapezoidal rule was tried first. Its ``Q_qq``, which grows as ``dt^3``
+through the coupling, is to leading order ``F^2 Ma^2 dt^3 / 2`` against the
+integral's ``/ 3``; on a 60 s cubic record it put ``F_alpha`` 0.24 of its
+bound from an independent extended filter's estimate, against 0.001 with
+RK4.) ``P_0 = 0``: the
 initial state is given or estimated, not drawn. ``R_m`` is the
 measurement-noise covariance (diagonal), an unknown here: the innovation
 covariance is ``S_k``, not a constant ``R`` with a closed-form update.
@@ -51,7 +54,8 @@ from ...models.base import Model
 from ...numerics.compiled import compile_kernels, compiled_enabled
 from ...numerics.grid import EvaluationPoints, Grid
 
-__all__ = ["TimeVaryingGain", "second_order_forcing", "time_varying_gain", "transition_maps"]
+__all__ = ["StagePoints", "TimeVaryingGain", "second_order_forcing", "stage_points",
+           "time_varying_gain", "transition_maps"]
 
 
 @dataclass(frozen=True)
@@ -106,13 +110,14 @@ def _rk4_transition(A: np.ndarray, dA: np.ndarray | None, h: np.ndarray
 
 
 def _lyapunov_rk4(A: np.ndarray, dA: np.ndarray | None, h: np.ndarray, Q: np.ndarray,
-                  dQ: np.ndarray | None, FF: np.ndarray, dFF: np.ndarray | None
-                  ) -> tuple[np.ndarray, np.ndarray | None]:
+                  dQ: np.ndarray | None, FF: np.ndarray, dFF: np.ndarray | None,
+                  record: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """One RK4 step of ``Q' = A Q + Q A' + F F'`` for a stack of steps, and its derivative.
 
     ``A`` (K, 4, n, n) and ``dA`` (K, c, 4, n, n) as in :func:`_rk4_transition`,
     ``Q`` (K, n, n), ``dQ`` (K, c, n, n), ``FF`` (n, n) and ``dFF`` (c, n, n)
     the noise intensity and its derivatives; ``h`` (K,) the step lengths.
+    ``record`` (K, 4, n, n), where given, receives the four stage values.
     """
     hh = h[:, None, None]
     hc = h[:, None, None, None]
@@ -125,6 +130,8 @@ def _lyapunov_rk4(A: np.ndarray, dA: np.ndarray | None, h: np.ndarray, Q: np.nda
     ks, dks = [], []
     X, dX = Q, dQ
     for i in range(4):
+        if record is not None:
+            record[:, i] = X
         Ai = A[:, i]
         k = lyap(Ai, X) + FF
         ks.append(k)
@@ -141,9 +148,63 @@ def _lyapunov_rk4(A: np.ndarray, dA: np.ndarray | None, h: np.ndarray, Q: np.nda
     return Q_new, dQ + hc / 6.0 * (dks[0] + 2.0 * dks[1] + 2.0 * dks[2] + dks[3])
 
 
+@dataclass(frozen=True)
+class StagePoints:
+    """The reference's RK4 stages of every sample interval, with ``fx`` there.
+
+    Attributes
+    ----------
+    t, x, u : ndarray, shapes (M,), (M, n), (M, m_u)
+        Times, states and inputs of the ``M = 4 m (N - 1)`` stages, in the
+        order [interval, step within it, stage].
+    A : ndarray, shape (N - 1, m, 4, n, n)
+        ``df/dx`` at each of them.
+    h : ndarray, shape (N - 1, m)
+        The step lengths [s].
+    rows : slice
+        The steps of the grid they cover (the rows of ``stages``).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    A: np.ndarray
+    h: np.ndarray
+    rows: slice
+
+
+def stage_points(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoints,
+                 stages: np.ndarray) -> StagePoints | None:
+    """:class:`StagePoints` of a reference (``stages`` (S, 4, n)); None for one sample.
+
+    Raises
+    ------
+    ValueError
+        The sample intervals hold different numbers of RK4 steps.
+    """
+    n = stages.shape[-1]
+    nodes = np.asarray(grid.sample_nodes)
+    N = nodes.size
+    counts = np.diff(nodes)
+    if counts.size and np.any(counts != counts[0]):
+        raise ValueError("the extended filter needs the same number of RK4 steps in every "
+                         "sample interval.")
+    if N < 2:
+        return None
+    m = int(counts[0])
+    first, steps = int(nodes[0]), m * (N - 1)
+    sl = slice(first, first + steps)
+    idx = np.stack([ev.start[sl], ev.mid[sl], ev.mid[sl], ev.end[sl]], axis=1).ravel()
+    t, x, u = ev.t[idx], stages[sl].reshape(-1, n), ev.u[idx]
+    A = model.evaluate(t, x, w, u, order=1).fx.reshape(N - 1, m, 4, n, n)
+    h = np.asarray(grid.h, dtype=float)[sl].reshape(N - 1, m)
+    return StagePoints(t, x, u, A, h, sl)
+
+
 def transition_maps(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoints,
                     stages: np.ndarray, FF: np.ndarray, *,
-                    derivatives: tuple[np.ndarray, int, np.ndarray] | None = None
+                    derivatives: tuple[np.ndarray, int, np.ndarray] | None = None,
+                    points: StagePoints | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """``T_k`` and ``Q_k`` of every sample interval at the given stage states, and derivatives.
 
@@ -164,6 +225,8 @@ def transition_maps(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoint
     derivatives : (w_columns, c, dFF), optional
         Differentiate by ``c`` unknowns: the parameters ``w_columns`` (cw,)
         are the first ``cw`` of them; ``dFF`` (c, n, n) is ``d(F F')`` by each.
+    points : StagePoints, optional
+        :func:`stage_points` of the same reference, where already formed.
 
     Returns
     -------
@@ -171,22 +234,15 @@ def transition_maps(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoint
     dT, dQ : ndarray, shape (N-1, c, n, n), or None
     """
     n = stages.shape[-1]
-    nodes = np.asarray(grid.sample_nodes)
-    N = nodes.size
-    counts = np.diff(nodes)
-    if counts.size and np.any(counts != counts[0]):
-        raise ValueError("the extended filter needs the same number of RK4 steps in every "
-                         "sample interval.")
-    m = int(counts[0]) if counts.size else 0
     c = derivatives[1] if derivatives is not None else 0
-    if N < 2:
-        z = np.zeros((0, n, n))
-        return z, z, (np.zeros((0, c, n, n)),) * 2 if derivatives else None, None
-    first, steps = int(nodes[0]), m * (N - 1)
-    sl = slice(first, first + steps)
-    idx = np.stack([ev.start[sl], ev.mid[sl], ev.mid[sl], ev.end[sl]], axis=1).ravel()
-    t, x, u = ev.t[idx], stages[sl].reshape(-1, n), ev.u[idx]
-    A = model.evaluate(t, x, w, u, order=1).fx.reshape(steps, 4, n, n)
+    sp = points if points is not None else stage_points(model, w, grid, ev, stages)
+    if sp is None:
+        z, dz = np.zeros((0, n, n)), np.zeros((0, c, n, n))
+        return z, z, (dz if derivatives else None), (dz if derivatives else None)
+    N1, m = sp.h.shape
+    steps = N1 * m
+    t, x, u = sp.t, sp.x, sp.u
+    A = sp.A.reshape(steps, 4, n, n)
     dA = None
     if derivatives is not None:
         w_columns, _, dFF = derivatives
@@ -197,16 +253,15 @@ def transition_maps(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoint
             dw[col] = 1.0
             dA[:, j] = model.jacobian_derivative(t, x, w, u, zero, dw).dfx.reshape(
                 steps, 4, n, n)
-    h = np.asarray(grid.h, dtype=float)[sl]
-    Ts, dTs = _rk4_transition(A, dA, h)
+    Ts, dTs = _rk4_transition(A, dA, sp.h.reshape(-1))
     # the m steps of every interval at once: index [interval, step within it]
-    A, Ts, h = (a.reshape(N - 1, m, *a.shape[1:]) for a in (A, Ts, h))
+    A, h, Ts = sp.A, sp.h, Ts.reshape(N1, m, n, n)
     if dA is not None:
-        dA, dTs = dA.reshape(N - 1, m, *dA.shape[1:]), dTs.reshape(N - 1, m, *dTs.shape[1:])
+        dA, dTs = dA.reshape(N1, m, *dA.shape[1:]), dTs.reshape(N1, m, *dTs.shape[1:])
     T = Ts[:, 0]
     dT = None if dTs is None else dTs[:, 0]
-    Q = np.zeros((N - 1, n, n))
-    dQ = None if dA is None else np.zeros((N - 1, c, n, n))
+    Q = np.zeros((N1, n, n))
+    dQ = None if dA is None else np.zeros((N1, c, n, n))
     Q, dQ = _lyapunov_rk4(A[:, 0], None if dA is None else dA[:, 0], h[:, 0], Q, dQ, FF,
                           None if dA is None else dFF)
     for i in range(1, m):
@@ -219,8 +274,8 @@ def transition_maps(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoint
 
 
 def second_order_forcing(model: Model, w: np.ndarray, grid: Grid, ev: EvaluationPoints,
-                         stages: np.ndarray, gain: TimeVaryingGain, FF: np.ndarray
-                         ) -> np.ndarray:
+                         stages: np.ndarray, gain: TimeVaryingGain, FF: np.ndarray,
+                         points: StagePoints | None = None) -> np.ndarray:
     """The second-order filter's mean correction ``1/2 sum_ij d2f/dx_i dx_j P_ij`` at the stages.
 
     The expectation of ``f`` under a spread ``P`` of the state is, to second
@@ -230,7 +285,7 @@ def second_order_forcing(model: Model, w: np.ndarray, grid: Grid, ev: Evaluation
     ``P`` at the stages is that of the RK4 steps of ``P' = A P + P A' + F F'``
     from the corrected covariance ``P^_k`` (its stage values, as for the
     mean; a linear interpolation between ``P^_k`` and ``P_{k+1}`` was tried
-    first and put 1 % of the term's effect on the likelihood elsewhere);
+    first and moved the likelihood by 0.8 % of the term's effect on it);
     ``H_f P`` comes from the model's Jacobian derivative along ``P``'s
     eigenvectors scaled by the roots of their eigenvalues (signed), at the
     reference's stage states.
@@ -244,6 +299,8 @@ def second_order_forcing(model: Model, w: np.ndarray, grid: Grid, ev: Evaluation
         The filter along that reference (its ``P``, ``K`` and ``S``).
     FF : ndarray, shape (n, n)
         ``F F'``.
+    points : StagePoints, optional
+        :func:`stage_points` of the same reference, where already formed.
 
     Returns
     -------
@@ -252,33 +309,18 @@ def second_order_forcing(model: Model, w: np.ndarray, grid: Grid, ev: Evaluation
         (:func:`~.predictor.run_filter`'s ``forcing``).
     """
     n = stages.shape[-1]
-    nodes = np.asarray(grid.sample_nodes)
-    N = nodes.size
     out = np.zeros_like(stages)
-    if N < 2:
+    sp = points if points is not None else stage_points(model, w, grid, ev, stages)
+    if sp is None:
         return out
-    m = int(nodes[1] - nodes[0])
-    first, steps = int(nodes[0]), m * (N - 1)
-    sl = slice(first, first + steps)
-    idx = np.stack([ev.start[sl], ev.mid[sl], ev.mid[sl], ev.end[sl]], axis=1).ravel()
-    t, x, u = ev.t[idx], stages[sl].reshape(-1, n), ev.u[idx]
-    A = model.evaluate(t, x, w, u, order=1).fx.reshape(N - 1, m, 4, n, n)
-    h = np.asarray(grid.h, dtype=float)[sl].reshape(N - 1, m)[:, :, None, None]
+    N1, m = sp.h.shape
     K, S, P = gain.K, gain.S, gain.P
     P = (P - K @ S @ np.swapaxes(K, -1, -2))[:-1]                 # P^_k, (N-1, n, n)
-    Pst = np.empty((N - 1, m, 4, n, n))
-    coef = (0.5, 0.5, 1.0)
-    for i in range(m):  # the RK4 steps of every interval at once
-        ks, X = [], P
-        for j in range(4):
-            Pst[:, i, j] = X
-            Y = A[:, i, j] @ X
-            k = Y + np.swapaxes(Y, -1, -2) + FF
-            ks.append(k)
-            if j < 3:
-                X = P + coef[j] * h[:, i] * k
-        P = P + h[:, i] / 6.0 * (ks[0] + 2.0 * ks[1] + 2.0 * ks[2] + ks[3])
+    Pst = np.empty((N1, m, 4, n, n))
+    for i in range(m):  # the RK4 steps of every interval at once, their stage values kept
+        P = _lyapunov_rk4(sp.A[:, i], None, sp.h[:, i], P, None, FF, None, record=Pst[:, i])[0]
     Pt = Pst.reshape(-1, n, n)
+    t, x, u = sp.t, sp.x, sp.u
     # P = sum_j sign_j r_j r_j' (a stage value of P need not be positive semi-definite,
     # and tr(H P) is linear in P: the signs are kept, not clipped)
     lam, vec = np.linalg.eigh(0.5 * (Pt + np.swapaxes(Pt, -1, -2)))
@@ -291,7 +333,7 @@ def second_order_forcing(model: Model, w: np.ndarray, grid: Grid, ev: Evaluation
             continue
         dfx = model.jacobian_derivative(t, x, w, u, col, zero_w).dfx
         c += 0.5 * np.sign(lam[:, j])[:, None] * np.einsum("kij,kj->ki", dfx, col)
-    out[sl] = c.reshape(steps, 4, n)
+    out[sp.rows] = c.reshape(N1 * m, 4, n)
     return out
 
 

@@ -49,6 +49,7 @@ from ..result import Estimate, StepRecord
 from .extended import (
     TimeVaryingGain,
     second_order_forcing,
+    stage_points,
     time_varying_gain,
     transition_maps,
 )
@@ -119,9 +120,10 @@ def _filter(s: _Setup, q: _XPoint, refs: list[FilterRun], derivatives: bool,
         for k in range(s.cf):
             E = s.noise.unit(k)
             dFF[s.cw + k] = E @ pt.F.T + pt.F @ E.T
+        sp = stage_points(m, pt.w, grid, ev, ref.stages)  # one evaluation serves both uses
         T, Q, dT, dQ = transition_maps(m, pt.w, grid, ev, ref.stages, FF,
                                        derivatives=(s.w_free, cl, dFF) if derivatives
-                                       else None)
+                                       else None, points=sp)
         C = m.evaluate(t, ref.x_pred, pt.w, u, order=1).hx
         kw: dict = {}
         if derivatives:
@@ -136,7 +138,7 @@ def _filter(s: _Setup, q: _XPoint, refs: list[FilterRun], derivatives: bool,
             dRm[cwf + np.arange(r), np.arange(r), np.arange(r)] = 1.0
             kw = dict(dT=dT, dQ=dQ, dC=dC, dRm=dRm)
         tv = time_varying_gain(T, Q, C, np.diag(q.rm), **kw)
-        forcing = second_order_forcing(m, pt.w, grid, ev, ref.stages, tv, FF) \
+        forcing = second_order_forcing(m, pt.w, grid, ev, ref.stages, tv, FF, points=sp) \
             if second_order else None
         run = run_filter(m, pt.w, pt.x0[i], tv.K, grid, ev, y, w_columns=s.w_free,
                          dK=tv.dK, x_columns=f, forcing=forcing)
