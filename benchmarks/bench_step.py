@@ -23,7 +23,11 @@ Then the step against its hardware floor (issue 17): the chain of the
 (n, n) @ (n, c) products of the RK4 grid (four per step: k2, k3, k4 and
 the derivative at the step's end, the next step's k1), run as a numba
 loop of ``np.dot`` in the same process, timed alternately with the
-compiled step, the minimum of each over the repeats. ``--before SRC``
+compiled step, the minimum of each over the repeats; and against the
+same chain by the kernel's own product (the register-blocked loop of
+:func:`lftid.numerics.linear_rk4._rows_product`, which is faster than BLAS
+at these sizes, so that the step is also measured against the best product
+the package has). ``--before SRC``
 times the same in a second process on the package at ``SRC`` (a checkout's
 ``src`` of the code before); without it the numbers the issue recorded
 before the speed work are printed, marked as such.
@@ -59,6 +63,7 @@ from lftid.estimation.lstsq import SingularInformationError, solve_step
 from lftid.estimation.procedures import QL2
 from lftid.estimation.sensitivity import step_sensitivity
 from lftid.grid import Grid, compiled_available, use_compiled
+from lftid.numerics.heap import retained_heap
 from lftid.simulate import integrate_fixed
 
 
@@ -190,25 +195,52 @@ def _floor_chain():
     return chain
 
 
-def floor_and_step(b: StepBench, repeat: int) -> tuple[float, float]:
-    """``(floor, step)`` [s], the minimum of ``repeat`` alternate calls of each.
+def _rows_chain():
+    """The same chain with the kernel's own product (columns as rows, ``Y^T`` (c, n)):
+    lftid's register-blocked loop, faster than BLAS at these sizes."""
+    import numba
+
+    from lftid.numerics import linear_rk4
+    from lftid.numerics.rk4 import kernels
+
+    kernels()  # compiles the kernel's helpers, _rows_product among them
+    product = linear_rk4._rows_product
+
+    @numba.njit(nogil=True)
+    def chain(M: np.ndarray, Yt: np.ndarray, reps: int) -> None:
+        a, b = Yt.copy(), np.empty_like(Yt)
+        for _ in range(reps // 2):
+            product(M, a, b)
+            product(M, b, a)
+
+    return chain
+
+
+def floor_and_step(b: StepBench, repeat: int) -> tuple[float, float, float]:
+    """``(floor, rows floor, step)`` [s], the minimum of ``repeat`` alternate calls of each.
 
     The floor multiplies an orthogonal (n, n) matrix (the columns keep their
-    scale: no overflow, no subnormals) into (n, c), 4 S times (S RK4 steps).
+    scale: no overflow, no subnormals) into (n, c), 4 S times (S RK4 steps),
+    by BLAS (``np.dot``); the rows floor does the same products with the
+    kernel's own register-blocked loop.
     """
     n = b.case.model.n_states
     c = 1 + b.w_free.size + b.x_free.size
     M = np.linalg.qr(np.random.default_rng(0).standard_normal((n, n)))[0].copy()
     Y = np.random.default_rng(1).standard_normal((n, c))
-    chain, reps = _floor_chain(), 4 * b.grid.n_steps
-    best_f = best_s = np.inf
-    with use_compiled(True):
+    Yt = Y.T.copy()
+    chain, rows, reps = _floor_chain(), _rows_chain(), 4 * b.grid.n_steps
+    best_f = best_r = best_s = np.inf
+    # the step as `estimate` runs it: with freed memory kept between steps
+    with use_compiled(True), retained_heap():
         chain(M, Y, reps)
+        rows(M, Yt, reps)
         b.step(True)
         for _ in range(repeat):
             best_f = min(best_f, best_time(lambda: chain(M, Y, reps), repeat=1))
+            best_r = min(best_r, best_time(lambda: rows(M, Yt, reps), repeat=1))
             best_s = min(best_s, best_time(lambda: b.step(True), repeat=1))
-    return best_f, best_s
+    return best_f, best_r, best_s
 
 
 def _floor_cases(quick: bool) -> list[tuple[Case, int]]:
@@ -221,10 +253,10 @@ def floor_rows(quick: bool) -> list[dict[str, object]]:
     rows = []
     for case, repeat in _floor_cases(quick):
         b = StepBench(case)
-        f, t = floor_and_step(b, repeat)
+        f, r, t = floor_and_step(b, repeat)
         rows.append({"samples": case.record.n_samples, "n": case.model.n_states,
                      "c": 1 + b.w_free.size + b.x_free.size, "steps": b.grid.n_steps,
-                     "floor": f, "step": t, "repeat": repeat})
+                     "floor": f, "rows_floor": r, "step": t, "repeat": repeat})
     return rows
 
 
@@ -243,17 +275,20 @@ def bench_floor(quick: bool, before: str | None) -> None:
     rows = floor_rows(quick)
     prev = {r["samples"]: r for r in _before_rows(before, quick)} if before else {}
     say("\nOne QL2 step against its floor (the chain of (n, n) @ (n, c) products of the RK4 "
-        "grid, numba np.dot, same process), minimum over alternate repeats:\n")
+        "grid, numba np.dot, same process) and against the same chain by the kernel's own "
+        "product (rows floor), minimum over alternate repeats:\n")
     out = []
     for r in rows:
         p = prev.get(r["samples"])
         out.append([r["samples"], r["n"], r["c"], r["steps"], r["repeat"], r["floor"] * 1e3,
-                    r["step"] * 1e3, r["step"] / r["floor"],
+                    r["rows_floor"] * 1e3, r["step"] * 1e3, r["step"] / r["floor"],
+                    r["step"] / r["rows_floor"],
                     "-" if p is None else p["step"] * 1e3,
                     "-" if p is None else p["floor"] * 1e3,
                     "-" if p is None else p["step"] / p["floor"]])
-    say(table(out, ["samples", "n", "c", "RK4 steps", "repeats", "floor [ms]", "step [ms]",
-                    "step/floor", "before [ms]", "its floor [ms]", "before/floor"]))
+    say(table(out, ["samples", "n", "c", "RK4 steps", "repeats", "floor [ms]",
+                    "rows floor [ms]", "step [ms]", "step/floor", "step/rows floor",
+                    "before [ms]", "its floor [ms]", "before/floor"]))
     if before:
         say(f"(before: the package at {before}, its floor measured in its own process)")
     else:

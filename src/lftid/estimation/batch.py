@@ -29,6 +29,7 @@ import numpy as np
 from ..models.base import Model
 from ..models.delays import InputDelays
 from ..models.lft import IllPosedLoopError
+from ..numerics.heap import retained_heap
 from ..numerics.threads import one_blas_thread
 from ..record import Record
 from ..status import Status
@@ -129,7 +130,7 @@ def estimate_many(model: Model, records: Record | Sequence[Record], guesses: obj
     recs = as_records(records)
     if _start_by_start(model, recs, opts):
         return [estimate(model, records, g, **options) for g in guess_list]
-    with one_blas_thread():
+    with one_blas_thread(), retained_heap():
         _check_memory(model, recs, opts)
         prepared = []
         for i, g in enumerate(guess_list):

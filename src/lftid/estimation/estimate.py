@@ -10,6 +10,7 @@ import numpy as np
 from ..grid import Grid
 from ..models.base import Model
 from ..models.delays import InputDelays, bind_inputs
+from ..numerics.heap import retained_heap
 from ..numerics.threads import one_blas_thread
 from ..record import Record
 from .aids import Bounds, first_segment_states, step_aids, with_continuation, with_segments
@@ -209,7 +210,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
             raise ValueError(f"noise='process' (the filter error method) does not take "
                              f"{' or '.join(unsupported)}; leave it out or use "
                              "noise='measurement'.")
-        with one_blas_thread():
+        with one_blas_thread(), retained_heap():
             return estimate_from_options(
                 model, records, guess, process_noise=process_noise, free=free, x0=x0,
                 estimate_x0=estimate_x0, method=method, weights=weights, refine=refine,
@@ -226,7 +227,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         segments=segments, start=start, continuation=continuation, aids=aids,
         memory_limit=memory_limit, measured_states=measured_states, callback=callback,
         per_record=per_record, noise=noise, process_noise=process_noise, gain=gain)
-    with one_blas_thread():
+    with one_blas_thread(), retained_heap():
         return estimate_with(model, records, guess, opts)
 
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..models.base import Model, ModelEvaluation
 from ..models.lft import JacobianParts, LFTModel
+from ..models.thin_products import times_transposed
 from .procedures import QL2, Procedure, Term
 
 __all__ = ["Evaluator", "LinearModel", "LowRankJacobian", "Trajectory", "linearize"]
@@ -328,10 +329,12 @@ def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: n
     right = np.concatenate(rights, axis=1) if rights else np.zeros((E, 0, n))
     g0 = F[:, 0]
     g0[:] = base.f_in if a0 == 1.0 else a0 * base.f_in
-    g0 += _low_rank_product(a0 * base.A - const, x)
+    delta = a0 * base.A - const
+    if delta.any():  # zero in a QL2 step: no pass over the points
+        g0 += _low_rank_product(delta, x)
     if left.shape[1]:
         # einsum: a broadcast matmul of (R, n) by (n, 1) costs a call per point
-        g0 -= np.einsum("erj,ej->er", right, x) @ left.T
+        g0 -= times_transposed(np.einsum("erj,ej->er", right, x), left)
     return LinearModel(f0, LowRankJacobian(const, left, right), MwT.transpose(0, 2, 1), h0, Hx,
                        Hw, forcing=F)
 

@@ -20,11 +20,12 @@ grid of :mod:`lftid.numerics.grid`, the stepping contract of
 
 The loop over the steps is sequential. It runs compiled by numba when that
 is installed (:func:`lftid.numerics.compiled.use_compiled`,
-:func:`~lftid.numerics.rk4.rk4_linear_kernel`): one BLAS product of the
-(n, n) state matrix with the (n, 1 + c) columns per stage, the low-rank
-part of an LFT's ``Mx`` (:class:`~.linearize.LowRankJacobian`) added as two
-thin products, and the Hermite midpoints formed in the same pass from the
-stage derivatives the step already has. A small model (``n + R <= 12``,
+:func:`~lftid.numerics.rk4.rk4_linear_kernel`): one product of the
+(n, n) state matrix with the (n, 1 + c) columns per stage, and the Hermite
+midpoints formed in the same pass from the stage derivatives the step
+already has. For an LFT the low-rank part of ``Mx``
+(:class:`~.linearize.LowRankJacobian`) rides in that product, a
+register-blocked loop; a dense ``Mx`` is multiplied by BLAS. A small model (``n + R <= 12``,
 :data:`SMALL_LOOPS`) has its products written as loops instead
 (:func:`~lftid.numerics.linear_rk4_batch.rk4_linear_small_kernel` with one
 start), where a BLAS call's fixed cost would be most of the work. Without numba the Python loop
@@ -92,7 +93,8 @@ def _columns_times(Y: np.ndarray, coef: np.ndarray) -> np.ndarray:
 
 def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndarray,
               x0_ref: np.ndarray, w_columns: np.ndarray, x_columns: np.ndarray,
-              initial: np.ndarray | None = None, sized: bool = False) -> Propagation:
+              initial: np.ndarray | None = None, sized: bool = False,
+              out: tuple[np.ndarray, np.ndarray] | None = None) -> Propagation:
     """Integrate the particular solution and the estimated columns.
 
     Parameters
@@ -117,6 +119,10 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
         (:func:`~lftid.numerics.linear_rk4_batch.sized_small_kernel`): the
         same numbers, faster, after a compilation of seconds the first time;
         for long records (:data:`lftid.estimation.sensitivity.SIZED_FROM`).
+    out : (ndarray, ndarray), shapes (S + 1, 1 + c, n) and (S, 1 + c, n), optional
+        Where to write the nodes and midpoints, in the kernel's layout (the
+        columns as rows; C-contiguous): a chunk's slices of a long record's
+        arrays, which then need no copy.
 
     Returns
     -------
@@ -138,8 +144,14 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
         Y0 = np.array(np.asarray(initial, dtype=float).T, order="C")
     G = forcing(lin, x_ref, w_columns)
     S = grid.n_steps
-    nodes = np.empty((S + 1, c, n))
-    mids = np.empty((S, c, n))
+    if out is None:
+        nodes, mids = np.empty((S + 1, c, n)), np.empty((S, c, n))
+    else:
+        nodes, mids = out
+        if nodes.shape != (S + 1, c, n) or mids.shape != (S, c, n) or not (
+                nodes.flags.c_contiguous and mids.flags.c_contiguous):
+            raise ValueError(f"`out` must be C-contiguous arrays of shapes {(S + 1, c, n)} "
+                             f"and {(S, c, n)}, got {nodes.shape} and {mids.shape}.")
     h = grid.h
     start, mid, end = (np.asarray(a, dtype=np.int64) for a in (ev.start, ev.mid, ev.end))
     compiled = kernels() if compiled_enabled() else None

@@ -109,7 +109,9 @@ def _chunked(model: Model, procedure: Procedure, grid: Grid, ev: EvaluationPoint
     S, n = grid.n_steps, x0.size
     c1 = 1 + w_columns.size + x_columns.size
     sn = grid.sample_nodes
-    nodes, mids = np.empty((S + 1, n, c1)), np.empty((S, n, c1))
+    # the kernel's layout, columns as rows (see `propagate`): a chunk is copied as is
+    nodes_t, mids_t = np.empty((S + 1, c1, n)), np.empty((S, c1, n))
+    nodes, mids = nodes_t.transpose(0, 2, 1), mids_t.transpose(0, 2, 1)
     y_part = np.empty((sn.size, model.n_outputs))
     Yz = np.empty((sn.size, model.n_outputs, c1 - 1))
     separate_ends = ev.t.shape[0] > ev.n_nodes + S
@@ -130,8 +132,8 @@ def _chunked(model: Model, procedure: Procedure, grid: Grid, ev: EvaluationPoint
         sub_inc = None if increment is None else Trajectory(increment.x[points], increment.w)
         lin = linearize(model, procedure, sub_ev.t, sub_ev.u, sub_ref, sub_inc)
         prop = propagate(lin, sub_ev, sub_grid, sub_ref.x, x0, w_columns, x_columns,
-                         initial=first, sized=S >= SIZED_FROM)
-        nodes[j0:j1 + 1], mids[j0:j1] = prop.nodes, prop.mids
+                         initial=first, sized=S >= SIZED_FROM,
+                         out=(nodes_t[j0:j1 + 1], mids_t[j0:j1]))
         first = prop.nodes[-1]
         # the samples of this chunk: nodes j0 .. j1 - 1, and the last node in the last one
         lo = int(np.searchsorted(sn, j0))

@@ -28,6 +28,7 @@ from .checks import check_bounds
 from .nonlinear import Nonlinearity, NonlinearityEvaluation, as_nonlinearity
 from .parametric import ConstantMatrix, ParametricMatrix, as_parametric
 from .sparsity import ThetaProducts
+from .thin_products import times_transposed
 from .units import declared_units
 
 __all__ = ["IllPosedLoopError", "JacobianDerivativeParts", "JacobianParts", "LFTModel"]
@@ -338,7 +339,8 @@ class LFTModel(Model):
                     V: _Values, order: int) -> tuple[np.ndarray, NonlinearityEvaluation]:
         nl = self.nonlinearity
         M = V.M
-        p_lin = x @ M["C2"].T + u @ M["D21"].T
+        p_lin = x @ M["C2"].T
+        p_lin += times_transposed(u, M["D21"])
         if not self._loop_is_algebraic:
             return p_lin, nl.evaluate(p_lin, be, order=order)
         # Newton on g(p) = p - p_lin - D22 f(p): the model is well posed where
@@ -448,9 +450,13 @@ class LFTModel(Model):
             q = ev.q
         f = h = f_in = None
         if values:
-            f_in = u @ M["B1"].T + q @ M["B2"].T
-            f = x @ M["A"].T + f_in
-            h = x @ M["C1"].T + u @ M["D11"].T + q @ M["D12"].T
+            f_in = times_transposed(u, M["B1"])
+            f_in += times_transposed(q, M["B2"])
+            f = x @ M["A"].T
+            f += f_in
+            h = x @ M["C1"].T
+            h += times_transposed(u, M["D11"])
+            h += times_transposed(q, M["D12"])
         coeffs = self._coefficients(x, u, q, V)
         qz = self._loop_jacobian(t, ev, coeffs, V) if self.nonlinearity \
             else np.zeros((N, 0, self.n_states + self.n_parameters))

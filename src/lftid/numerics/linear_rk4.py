@@ -16,11 +16,15 @@ solution and the parameter columns).
 The hardware floor of a step is its four (n, n) @ (n, c) products (k2, k3,
 k4 and the derivative at the step's end, which is the next step's k1): what
 else a stage does must cost little next to one such product. So every stage
-is one BLAS product and one pass over its (n, c) result:
+is one product and one pass over its (n, c) result:
 
 * the low-rank term rides in the product: the stage's argument is held as
   ``X = [Y; V_e Y]`` ((n + R), c) and multiplied by ``[M0 U]`` (n, n + R), a
-  product only ``R/n`` longer than ``M0 Y`` instead of two more BLAS calls;
+  product only ``R/n`` longer than ``M0 Y`` instead of two more products;
+* that product is a register-blocked loop (:func:`_rows_product`), not a
+  BLAS call, for two columns or more: at these sizes BLAS's fixed cost and
+  packing are most of the work (a dense ``M_e``, which changes at every
+  point, keeps BLAS);
 * the pass adds the forcing, keeps what the step's update needs, forms the
   next stage's argument ``Y + a k`` and, row by row as it goes, the next
   point's ``V_e' X``; the update pass stores the new node (flushing
@@ -46,12 +50,86 @@ __all__ = ["FLUSH_BELOW", "rk4_linear_kernel"]
 FLUSH_BELOW = 1e-250
 
 
-def _product(dense: np.ndarray, MU: np.ndarray, e: int, X: np.ndarray, out: np.ndarray) -> None:
-    """``out = X M_e^T``: ``X dense[e]`` (dense) or ``X MU`` (low rank)."""
+def _product(dense: np.ndarray, MU: np.ndarray, A: np.ndarray, e: int, X: np.ndarray,
+             out: np.ndarray) -> None:
+    """``out = X M_e^T``: ``X dense[e]`` (dense) or ``X MU`` (low rank, ``A = MU^T``)."""
     if dense.shape[0] > 0:
         np.dot(X, dense[e], out)
-    else:
+    elif X.shape[0] >= 2:
+        _rows_product(A, X, out)
+    else:  # one column: BLAS's matrix-vector product is as fast
         np.dot(X, MU, out)
+
+
+def _rows_product(A: np.ndarray, X: np.ndarray, out: np.ndarray) -> None:
+    """``out[k, i] = A[i] . X[k]`` in register blocks of 4 rows of ``X`` by 2 rows of ``A``.
+
+    At a step's sizes (``c`` of 2 to about 20 columns, ``n`` up to a few
+    hundred) a BLAS call is 1.3-4x slower than this loop
+    (``benchmarks/bench_step.py`` measures both): its fixed cost and its
+    packing are most of a product this small. Each block keeps its eight
+    sums in registers and reads every element of ``A`` once per four rows
+    of ``X``; the sums over ``j`` are vectorized (reassociation allowed,
+    :data:`FASTMATH`).
+    """
+    c, N = out.shape
+    K = A.shape[1]
+    k = 0
+    while k + 4 <= c:
+        i = 0
+        while i + 2 <= N:
+            a0 = a1 = a2 = a3 = b0 = b1 = b2 = b3 = 0.0
+            for j in range(K):
+                m, p = A[i, j], A[i + 1, j]
+                x0, x1, x2, x3 = X[k, j], X[k + 1, j], X[k + 2, j], X[k + 3, j]
+                a0 += m * x0
+                a1 += m * x1
+                a2 += m * x2
+                a3 += m * x3
+                b0 += p * x0
+                b1 += p * x1
+                b2 += p * x2
+                b3 += p * x3
+            out[k, i], out[k + 1, i], out[k + 2, i], out[k + 3, i] = a0, a1, a2, a3
+            out[k, i + 1], out[k + 1, i + 1], out[k + 2, i + 1], out[k + 3, i + 1] = (
+                b0, b1, b2, b3)
+            i += 2
+        if i < N:
+            a0 = a1 = a2 = a3 = 0.0
+            for j in range(K):
+                m = A[i, j]
+                a0 += m * X[k, j]
+                a1 += m * X[k + 1, j]
+                a2 += m * X[k + 2, j]
+                a3 += m * X[k + 3, j]
+            out[k, i], out[k + 1, i], out[k + 2, i], out[k + 3, i] = a0, a1, a2, a3
+        k += 4
+    while k + 2 <= c:
+        i = 0
+        while i + 2 <= N:
+            a0 = a1 = b0 = b1 = 0.0
+            for j in range(K):
+                m, p, x0, x1 = A[i, j], A[i + 1, j], X[k, j], X[k + 1, j]
+                a0 += m * x0
+                a1 += m * x1
+                b0 += p * x0
+                b1 += p * x1
+            out[k, i], out[k + 1, i], out[k, i + 1], out[k + 1, i + 1] = a0, a1, b0, b1
+            i += 2
+        if i < N:
+            a0 = a1 = 0.0
+            for j in range(K):
+                m = A[i, j]
+                a0 += m * X[k, j]
+                a1 += m * X[k + 1, j]
+            out[k, i], out[k + 1, i] = a0, a1
+        k += 2
+    if k < c:
+        for i in range(N):
+            a0 = 0.0
+            for j in range(K):
+                a0 += A[i, j] * X[k, j]
+            out[k, i] = a0
 
 
 def _low(V: np.ndarray, e: int, X: np.ndarray) -> None:
@@ -71,7 +149,7 @@ def _low(V: np.ndarray, e: int, X: np.ndarray) -> None:
 
 #: numba's fastmath flags of the helpers that reduce: reassociation and
 #: contraction only (no assumption about infinities or NaN, which must propagate).
-FASTMATH = {"_low": {"reassoc", "contract"}}
+FASTMATH = {"_low": {"reassoc", "contract"}, "_rows_product": {"reassoc", "contract"}}
 
 
 def _stage(out: np.ndarray, G: np.ndarray, e: int, K: np.ndarray, Y: np.ndarray, a: float,
@@ -204,24 +282,25 @@ def rk4_linear_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.nd
     S = h.shape[0]
     c, n = Y0.shape
     X = np.zeros((c, n + V.shape[1]))  # the stage argument [Y, Y V_e^T]
+    A = np.ascontiguousarray(MU.T)  # [M0 U]: the rows of the product's dot products
     out = np.empty((c, n))
     k1 = np.empty((c, n))
     s23 = np.empty((c, n))  # k2, then k2 + k3
     nodes[0] = Y0
     # k1 of the first step; later ones are the previous step's end derivative
     _argument(nodes[0], X, V, start[0])
-    _product(dense, MU, start[0], X, out)
+    _product(dense, MU, A, start[0], X, out)
     _stage(out, G, start[0], k1, nodes[0], 0.5 * h[0], X, V, mid[0])
     for j in range(S):
         hj = h[j]
         Y, Yn = nodes[j], nodes[j + 1]
-        _product(dense, MU, mid[j], X, out)
+        _product(dense, MU, A, mid[j], X, out)
         _stage(out, G, mid[j], s23, Y, 0.5 * hj, X, V, mid[j])
-        _product(dense, MU, mid[j], X, out)
+        _product(dense, MU, A, mid[j], X, out)
         _stage3(out, G, mid[j], s23, Y, hj, X, V, end[j])
-        _product(dense, MU, end[j], X, out)
+        _product(dense, MU, A, end[j], X, out)
         _update(out, G, end[j], Y, hj / 6.0, k1, s23, Yn, X, V, end[j])
-        _product(dense, MU, end[j], X, out)
+        _product(dense, MU, A, end[j], X, out)
         last = j + 1 == S
         continuous = not last and end[j] == start[j + 1]
         a_next = 0.0 if last else 0.5 * h[j + 1]
@@ -230,5 +309,5 @@ def rk4_linear_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.nd
         if not last and not continuous:
             # a jump of the input at the node: k1 at its right limit
             _argument(Yn, X, V, start[j + 1])
-            _product(dense, MU, start[j + 1], X, out)
+            _product(dense, MU, A, start[j + 1], X, out)
             _stage(out, G, start[j + 1], k1, Yn, a_next, X, V, e_next)

@@ -55,7 +55,8 @@ __all__ = ["ARRAYS", "FLOATS", "FLUSH_BELOW", "StateAlgebra", "kernels", "loop_v
            "rk4_fixed", "rk4_lft_kernel", "rk4_linear_kernel"]
 
 #: The compiled helpers of the propagation's fused loop, in the order they call each other.
-_LINEAR_HELPERS = ("_product", "_low", "_stage", "_stage3", "_update", "_end", "_argument")
+_LINEAR_HELPERS = ("_product", "_rows_product", "_low", "_stage", "_stage3", "_update", "_end",
+                   "_argument")
 
 
 # -- the loop in Python -------------------------------------------------------------------

@@ -53,6 +53,7 @@ import numpy as np
 
 from ...grid import Grid
 from ...models.base import Model
+from ...numerics.heap import retained_heap
 from ...numerics.threads import one_blas_thread
 from ...record import Record
 from ...status import Status
@@ -280,7 +281,8 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
                 _initial_states(model, x0, len(s.records)))
     guess_d = dict(zip(model.parameter_names, map(float, pt.w), strict=True))
     guess_d.update(zip(s.noise.labels, map(float, s.noise.values(pt.F)), strict=True))
-    with one_blas_thread(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+    with one_blas_thread(), retained_heap(), \
+            np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         est, s, pt, R, runs = _iterate(s, pt, R_fixed, structure, procedure.name, tol,
                                        int(max_iterations), callback, guess_d)
         if gain == "steady" or est.status == Status.DIVERGED:
