@@ -31,7 +31,9 @@ the package has). ``--before SRC``
 times the same in a second process on the package at ``SRC`` (a checkout's
 ``src`` of the code before); without it the numbers the issue recorded
 before the speed work are printed, marked as such.
-Usage: ``python benchmarks/bench_step.py [--quick] [--before SRC]``.
+``--products`` times the propagation's product alone against BLAS over
+sizes (the numbers in :func:`lftid.numerics.linear_rk4._rows_product`).
+Usage: ``python benchmarks/bench_step.py [--quick] [--before SRC] [--products]``.
 """
 
 from __future__ import annotations
@@ -298,6 +300,45 @@ def bench_floor(quick: bool, before: str | None) -> None:
             "--before SRC measures it in this run)")
 
 
+def bench_products() -> None:
+    """The propagation's product against BLAS's, one (c, n + R) @ (n + R, n) product."""
+    import numba
+
+    from lftid.numerics import linear_rk4
+    from lftid.numerics.rk4 import kernels
+
+    kernels()
+    rows_product = linear_rk4._rows_product
+
+    @numba.njit(nogil=True)
+    def by_blas(X: np.ndarray, MU: np.ndarray, A: np.ndarray, out: np.ndarray, reps: int):
+        for _ in range(reps):
+            np.dot(X, MU, out)
+
+    @numba.njit(nogil=True)
+    def by_rows(X: np.ndarray, MU: np.ndarray, A: np.ndarray, out: np.ndarray, reps: int):
+        for _ in range(reps):
+            rows_product(A, X, out)
+
+    out_rows = []
+    for n, R in ((20, 2), (38, 1), (60, 2), (100, 2), (200, 4)):
+        for c in (1, 2, 3, 4, 6, 8, 11, 12, 21, 40):
+            rng = np.random.default_rng(c + n)
+            X, MU = rng.standard_normal((c, n + R)), rng.standard_normal((n + R, n))
+            A, out = MU.T.copy(), np.empty((c, n))
+            reps = max(20, int(2e7 / (c * n * (n + R))))
+            times = []
+            for fn in (by_blas, by_rows):
+                fn(X, MU, A, out, 1)
+                np.testing.assert_allclose(out, X @ MU, rtol=1e-12, atol=1e-12)
+                args = (X, MU, A, out, reps)
+                times.append(best_time(lambda fn=fn, args=args: fn(*args), repeat=5) / reps)
+            out_rows.append([n, R, c, times[0] * 1e9, times[1] * 1e9, times[0] / times[1]])
+    say("\nOne product of the propagation, (c, n + R) @ (n + R, n): BLAS (np.dot) against the "
+        "kernel's register-blocked loop (used from 2 columns), best of 5:\n")
+    say(table(out_rows, ["n", "R", "c", "BLAS [ns]", "loop [ns]", "BLAS / loop"]))
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 000 samples for the long record")
@@ -306,7 +347,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--floor-json", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--floor-only", action="store_true",
                     help="only the step against its floor")
+    ap.add_argument("--products", action="store_true",
+                    help="only the propagation's product against BLAS, over sizes")
     args = ap.parse_args(argv)
+    if args.products:
+        if compiled_available():
+            bench_products()
+        return
     if args.floor_json:  # the second process of --before
         print(json.dumps(floor_rows(args.quick)))
         return
@@ -320,7 +367,8 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     long = uav_case(long_n, n_free_x0=7)
     say(f"(long record made in {time.perf_counter() - t0:.1f} s)")
-    rows = bench_case(short, repeat=5) + bench_case(long, repeat=2)
+    # the short case: enough repeats for its minimum to settle (5 read 3.3-3.8 ms, 50 2.4 ms)
+    rows = bench_case(short, repeat=50) + bench_case(long, repeat=2)
     say("\nPer call: time and peak memory, ratios = original / this path (higher is better)\n")
     say(table(rows, ["case", "what", "path", "time [ms]", "speed-up", "peak [MiB]",
                      "memory ratio"]))

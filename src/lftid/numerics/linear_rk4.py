@@ -64,9 +64,9 @@ def _product(dense: np.ndarray, MU: np.ndarray, A: np.ndarray, e: int, X: np.nda
 def _rows_product(A: np.ndarray, X: np.ndarray, out: np.ndarray) -> None:
     """``out[k, i] = A[i] . X[k]`` in register blocks of 4 rows of ``X`` by 2 rows of ``A``.
 
-    At a step's sizes (``c`` of 2 to about 20 columns, ``n`` up to a few
-    hundred) a BLAS call is 1.3-4x slower than this loop
-    (``benchmarks/bench_step.py`` measures both): its fixed cost and its
+    At a step's sizes (``c`` of 2 to 12 columns, ``n`` of 20 to 200 states)
+    a BLAS call was 1.2-4x slower than this loop, at 40 columns about as
+    fast (``benchmarks/bench_step.py --products`` measures both): its fixed cost and its
     packing are most of a product this small. Each block keeps its eight
     sums in registers and reads every element of ``A`` once per four rows
     of ``X``; the sums over ``j`` are vectorized (reassociation allowed,
