@@ -32,7 +32,8 @@ second-order mean, ``gain="second-order"``.
 Usage: ``python benchmarks/bench_filter_error.py [--quick] [--runs 100]
 [--variant linear|cubic|unstable] [--plain] [--levels 0,0.003,0.01,0.03]
 [--estimators OE,FEM] [--exact 501] [--duration 10] [--feedback measured|true]
-[--refine 4] [--noise-at-samples [linear|local]] [--gust] [--seed 2026]``
+[--refine 4] [--noise-at-samples [linear|local]] [--gust] [--seed 2026]
+[--noise-starts N]``
 (``--plain``: output error with ``aids="none"``, a failed run is not retried; on the unstable
 variant the automatic aids make a run at the severe level take minutes).
 """
@@ -304,6 +305,8 @@ def main(runs: int = 100, variant: str = "linear", levels: tuple[float, ...] = L
         if gust:
             data += (", the process noise a white gust angle through Za and Ma (F = level "
                      "[Za, Ma]'; FEM estimates F's column from [0.005, 0.005]')")
+    if PROCESS_GUESS.get("noise_starts", 1) != 1:
+        data += f", the filter error method from {PROCESS_GUESS['noise_starts']} guesses of F"
     say(f"Filter-error benchmark: short period ({variant}), {runs} realizations per level, "
         f"{data}, measurement noise {SHORT_PERIOD_NOISE}; guesses: the truth 5 % "
         f"high, FEM's F_alpha {F_GUESS:g}")
@@ -377,6 +380,9 @@ if __name__ == "__main__":
                          "(x_{k+1} = the noise-free motion over the interval + w_k), not "
                          "white within each interval; w_k's covariance that of the linear "
                          "part (default) or of the Jacobian at x_k ('local')")
+    ap.add_argument("--noise-starts", type=int, default=1, metavar="N",
+                    help="the filter error method from N guesses of F (noise_starts; "
+                         "default 1)")
     ap.add_argument("--gust", action="store_true",
                     help="open-loop variants: the process noise a white gust angle entering "
                          "through Za and Ma (one channel on both states), F's column "
@@ -396,6 +402,8 @@ if __name__ == "__main__":
                  "are sampled exactly already); use --variant linear")
     if args.plain:
         OPTIONS["aids"] = "none"
+    if args.noise_starts != 1:
+        PROCESS_GUESS["noise_starts"] = args.noise_starts
     main(20 if args.quick else args.runs, args.variant, args.levels, args.estimators, args.exact,
          args.duration, args.feedback, args.seed, args.refine, args.noise_at_samples,
          args.gust)

@@ -114,3 +114,40 @@ def test_a_sweep_over_the_gain_runs_every_filter(tmp_path):
         est = runs[gain]["estimate"]
         assert est["options"]["gain"] == gain
         assert "R[pos]" in est["labels"] and "R[pos]" not in steady["labels"]
+
+
+def test_noise_starts_from_the_cli_lists_every_start_and_the_saved_config_repeats_it(tmp_path):
+    cfg = tmp_path / "starts.toml"
+    cfg.write_text(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\nnoise_starts = 3\n')
+    assert main(["estimate", str(cfg), "--out", str(tmp_path / "out"), "-q"]) == 0
+    saved = json.loads((tmp_path / "out" / "result.json").read_text())["estimate"]
+    assert [s["start"] for s in saved["options"]["noise_starts"]] == [
+        "the guess", "F[vel] x 10", "F[vel] x 0.1"]
+    assert any("from 3 guesses of F" in w for w in saved["warnings"])
+    assert main(["report", str(tmp_path / "out"), "-q"]) == 0
+    assert "from 3 guesses of F" in (tmp_path / "out" / "report.html").read_text()
+    assert main(["estimate", str(tmp_path / "out" / "config.toml"), "--out",
+                 str(tmp_path / "again"), "-q"]) == 0
+    again = json.loads((tmp_path / "again" / "result.json").read_text())["estimate"]
+    assert again["params"] == pytest.approx(saved["params"], rel=1e-12)
+    assert len(again["options"]["noise_starts"]) == 3
+
+
+def test_a_sweep_over_noise_starts_runs_each(tmp_path):
+    from lftid.analysis import sweep
+    from lftid.analysis.sweep import tasks_from_config
+
+    cfg = parse_config(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\n'
+                             '[sweep.grid]\n"estimate.noise_starts" = [1, 2]\n')
+    result = sweep(tasks_from_config(cfg), scheduler="serial", out=tmp_path,
+                   meta={"config": cfg.data})
+    runs = {r["label"]["estimate.noise_starts"]: r["estimate"] for r in result.runs}
+    assert "noise_starts" not in runs[1]["options"]
+    assert len(runs[2]["options"]["noise_starts"]) == 2
+
+
+def test_noise_starts_past_the_entries_of_f_is_a_clear_error(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(FEM + 'noise = "process"\nprocess_noise = {vel = 0.01}\nnoise_starts = 9\n')
+    assert main(["estimate", str(cfg), "--out", str(tmp_path / "b"), "-q"]) != 0
+    assert "from 1 to 3" in capsys.readouterr().err

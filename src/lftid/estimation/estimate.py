@@ -58,7 +58,7 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
              per_record: PerRecordSpec = None,
              measured_states: str | Sequence[str] | Mapping[str, str] | None = None,
              noise: str = "measurement", process_noise: object = None,
-             gain: str = "steady") -> Estimate:
+             gain: str = "steady", noise_starts: int = 1) -> Estimate:
     """Estimate parameters and initial states by quasi-linearization.
 
     Minimises ``J = sum_i (y_i - yM_i)' Q_i (y_i - yM_i)`` (MATH.md eq. 5)
@@ -181,6 +181,12 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         starts from the steady-state estimate and also estimates the
         measurement-noise variances ``R[output]``), or that filter with the
         second-order term of the prediction's mean.
+    noise_starts : int
+        With ``noise="process"``: the filter error method from this many
+        guesses of F (the one given, then each estimated entry 10x larger,
+        then 10x smaller), the estimate of the lowest cost returned and
+        every start's cost in the warnings: the likelihood can have local
+        minima in F (:mod:`lftid.estimation.filter_error.starts`).
 
     Returns
     -------
@@ -214,10 +220,15 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
             return estimate_from_options(
                 model, records, guess, process_noise=process_noise, free=free, x0=x0,
                 estimate_x0=estimate_x0, method=method, weights=weights, refine=refine,
-                tol=tol, max_steps=max_steps, callback=callback, gain=gain)
+                tol=tol, max_steps=max_steps, callback=callback, gain=gain,
+                noise_starts=noise_starts)
     if gain != "steady":
         raise ValueError(f"`gain` = {gain!r} chooses the filter of noise='process'; with "
                          "noise='measurement' there is none (leave it out).")
+    if noise_starts != 1:
+        raise ValueError(f"`noise_starts` = {noise_starts!r} starts the filter error method "
+                         "from several guesses of F; with noise='measurement' there is no F "
+                         "(leave it out).")
     opts = EstimateOptions(
         free=free, x0=x0, estimate_x0=estimate_x0, method=method, weights=weights,
         refine=refine, max_step=max_step, tol=tol, stop=stop, cost_tol=cost_tol,
@@ -226,7 +237,8 @@ def estimate(model: Model, records: Record | Sequence[Record], guess: ParamsLike
         auto_rcond=auto_rcond, damping=damping, levenberg_marquardt=levenberg_marquardt,
         segments=segments, start=start, continuation=continuation, aids=aids,
         memory_limit=memory_limit, measured_states=measured_states, callback=callback,
-        per_record=per_record, noise=noise, process_noise=process_noise, gain=gain)
+        per_record=per_record, noise=noise, process_noise=process_noise, gain=gain,
+        noise_starts=noise_starts)
     with one_blas_thread(), retained_heap():
         return estimate_with(model, records, guess, opts)
 

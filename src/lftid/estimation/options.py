@@ -188,6 +188,7 @@ class EstimateOptions:
     noise: str = "measurement"
     process_noise: Any = None
     gain: str = "steady"
+    noise_starts: int = 1
 
     def __post_init__(self):
         # bytes; None: the default share of the memory available (see .budget)

@@ -38,7 +38,7 @@ def estimate_from_options(model: Model, records: Record | Sequence[Record], gues
                           *, process_noise: object, free: Sequence[str] | None, x0: object,
                           estimate_x0: object, method: object, weights: object, refine: int,
                           tol: float, max_steps: int, callback: Callable | None,
-                          gain: str = "steady") -> Estimate:
+                          gain: str = "steady", noise_starts: int = 1) -> Estimate:
     """:func:`lftid.estimate` with ``noise="process"``: its options mapped onto this method.
 
     ``weights`` must be None or ``"ml"`` (``R`` is estimated, diagonal);
@@ -53,4 +53,4 @@ def estimate_from_options(model: Model, records: Record | Sequence[Record], gues
                                  free=free, x0=x0, estimate_x0=estimate_x0, method=method,
                                  refine=refine, tol=tol,
                                  max_iterations=max(1, int(max_steps) // steps),
-                                 callback=callback, gain=gain)
+                                 callback=callback, gain=gain, noise_starts=noise_starts)

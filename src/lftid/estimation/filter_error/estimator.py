@@ -80,6 +80,7 @@ from .safeguards import (
     _relative_change,
     _structure,
 )
+from .starts import best_of_starts, start_guesses
 
 __all__ = ["estimate_filter_error"]
 
@@ -190,7 +191,7 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
                           method: str = "ql2", noise_covariance: object = "auto",
                           refine: int = 2, tol: float = 1e-6, max_iterations: int = 50,
                           callback: Callable[[StepRecord], None] | None = None,
-                          gain: str = "steady") -> Estimate:
+                          gain: str = "steady", noise_starts: int = 1) -> Estimate:
     """Estimate parameters and process noise by the filter error method (FEM.md).
 
     Minimises ``J = 1/2 sum_k nu_k' R^-1 nu_k + N/2 ln det R`` over the
@@ -244,6 +245,13 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
         ``"second-order"``: the same with the prediction's mean carrying the
         second-order term ``1/2 tr(H_f P)`` (:func:`.extended.second_order_forcing`),
         which the extended filter leaves out.
+    noise_starts : int
+        Run the method from this many guesses of ``F`` and return the
+        estimate of the lowest cost (:mod:`.starts`): the guess given, then
+        each estimated entry of it 10 times larger, then each 10 times
+        smaller (at most ``1 + 2 x`` entries). The likelihood can have local
+        minima in ``F``; the warnings list what every start reached and say
+        where the guess given ended at a higher cost. Costs that many runs.
 
     Returns
     -------
@@ -274,6 +282,16 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
         raise ValueError(f"`max_iterations` must be a positive integer, got {max_iterations!r}.")
     if not tol > 0:
         raise ValueError(f"`tol` must be positive, got {tol!r}.")
+    if noise_starts != 1:
+        if not estimate_noise:
+            raise ValueError("`noise_starts` > 1 starts the estimation of F from several "
+                             "guesses; with estimate_noise=False F is fixed.")
+        guesses = start_guesses(noise_structure(model, process_noise), noise_starts)
+        return best_of_starts(lambda F: estimate_filter_error(
+            model, records, guess, process_noise=F, free=free, x0=x0,
+            estimate_x0=estimate_x0, method=method, noise_covariance=noise_covariance,
+            refine=refine, tol=tol, max_iterations=max_iterations, callback=callback,
+            gain=gain), guesses)
     s = _setup(model, records, free, process_noise, estimate_noise, estimate_x0, refine)
     R_fixed = _fixed_r(noise_covariance, model.n_outputs)
     structure = noise_covariance if isinstance(noise_covariance, str) else "fixed"
