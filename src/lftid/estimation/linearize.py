@@ -357,9 +357,9 @@ def _left_product(K: np.ndarray, Z: np.ndarray) -> np.ndarray:
     """``K @ Z[e]`` for every point: ``K`` (r, k), ``Z`` (E, k, m) to (E, r, m).
 
     One BLAS product over all points (a broadcast ``matmul`` makes one call
-    per point).
+    per point); for one loop signal (``k = 1``) a broadcast product.
     """
-    if K.shape[1] == 1:  # one loop signal: a broadcast product, 1.5-2.5x faster, same values
+    if K.shape[1] == 1:  # 1.5-2.5x faster than tensordot there (measured), the same values
         return Z[:, 0, None, :] * K[:, 0, None]
     return np.tensordot(Z, K, axes=(1, 1)).transpose(0, 2, 1)
 

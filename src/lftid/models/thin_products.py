@@ -2,10 +2,10 @@
 
 A linearisation multiplies every point's signals by a constant block
 (``q B2^T``, ``(V_e x_e) U^T``) whose inner dimension is the number of
-loop signals or inputs, often one. numpy's ``matmul`` does not call BLAS
-for an inner dimension of one and runs about 4x slower than the broadcast
-product there (45 us against 11 us for 801 points and 38 rows, measured
-on the generic UAV's sizes).
+loop signals or inputs, often one. For an inner dimension of one numpy's
+``matmul`` ran about 4x slower than the broadcast product, which gives the
+same values (45 us against 11 us for 801 points and 38 rows, the generic
+UAV's sizes, numpy 2 with OpenBLAS on one thread).
 """
 
 from __future__ import annotations

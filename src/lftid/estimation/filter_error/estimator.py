@@ -251,7 +251,8 @@ def estimate_filter_error(model: Model, records: Record | Sequence[Record],
         each estimated entry of it 10 times larger, then each 10 times
         smaller (at most ``1 + 2 x`` entries). The likelihood can have local
         minima in ``F``; the warnings list what every start reached and say
-        where the guess given ended at a higher cost. Costs that many runs.
+        where the guess given ended at a higher cost. Costs that many runs;
+        ``callback`` is called for the steps of each in turn.
 
     Returns
     -------
