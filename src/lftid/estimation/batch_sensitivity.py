@@ -86,7 +86,7 @@ def propagate_many(lin: LinearModels, ev: EvaluationPoints, grid: Grid, X0: np.n
                                   .transpose(0, 2, 1))
         V = np.ascontiguousarray(lin.right)
     else:
-        dense = np.ascontiguousarray(lin.dense.transpose(0, 1, 3, 2))
+        dense = np.ascontiguousarray(lin.dense)  # M_e, the kernels' layout
         MU, V = np.zeros((B, n, n)), np.zeros((B, 0, 0, n))
     G = np.ascontiguousarray(lin.G)
     S = grid.n_steps

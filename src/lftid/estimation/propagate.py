@@ -161,7 +161,7 @@ def propagate(lin: LinearModel, ev: EvaluationPoints, grid: Grid, x_ref: np.ndar
             MU = np.concatenate([Mx.const, Mx.left], axis=1).T.copy()
             V = np.ascontiguousarray(Mx.right)
         else:
-            dense = np.ascontiguousarray(np.asarray(Mx).transpose(0, 2, 1))
+            dense = np.ascontiguousarray(Mx)  # M_e, (E, n, n): the kernels' layout
             MU, V = np.zeros((n, n)), np.zeros((0, 0, n))
         small = None
         if SMALL_LOOPS and n + V.shape[1] <= SMALL:

@@ -22,9 +22,10 @@ is one product and one pass over its (n, c) result:
   ``X = [Y; V_e Y]`` ((n + R), c) and multiplied by ``[M0 U]`` (n, n + R), a
   product only ``R/n`` longer than ``M0 Y`` instead of two more products;
 * that product is a register-blocked loop (:func:`_rows_product`), not a
-  BLAS call, for two columns or more: at these sizes BLAS's fixed cost and
-  packing are most of the work (a dense ``M_e``, which changes at every
-  point, keeps BLAS);
+  BLAS call (for one column of the low-rank form BLAS is as fast): at these
+  sizes BLAS's fixed cost and packing are most of the work. A dense
+  ``M_e`` is taken as it is, row by row, so that the linearisation's
+  (E, n, n) array needs no transposed copy;
 * the pass adds the forcing, keeps what the step's update needs, forms the
   next stage's argument ``Y + a k`` and, row by row as it goes, the next
   point's ``V_e' X``; the update pass stores the new node (flushing
@@ -52,9 +53,10 @@ FLUSH_BELOW = 1e-250
 
 def _product(dense: np.ndarray, MU: np.ndarray, A: np.ndarray, e: int, X: np.ndarray,
              out: np.ndarray) -> None:
-    """``out = X M_e^T``: ``X dense[e]`` (dense) or ``X MU`` (low rank, ``A = MU^T``)."""
+    """``out = X M_e^T``: by the rows of ``dense[e] = M_e`` (dense) or of ``A = MU^T``
+    (low rank)."""
     if dense.shape[0] > 0:
-        np.dot(X, dense[e], out)
+        _rows_product(dense[e], X, out)
     elif X.shape[0] >= 2:
         _rows_product(A, X, out)
     else:  # one column: BLAS's matrix-vector product is as fast
@@ -260,7 +262,7 @@ def rk4_linear_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.nd
     Parameters
     ----------
     dense : ndarray, shape (E, n, n) or (0, n, n)
-        ``M_e^T`` at every evaluation point; empty for the low-rank form.
+        ``M_e`` at every evaluation point; empty for the low-rank form.
     MU : ndarray, shape (n + R, n)
         ``[M0 U]^T`` of the low-rank form ``M_e = M0 + U V_e`` (ignored when
         ``dense`` is given).

@@ -50,7 +50,7 @@ def rk4_linear_batch_kernel(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G:
     """:func:`~.linear_rk4.rk4_linear_kernel` for each start ``b`` (compiled).
 
     Every argument but ``start``, ``mid``, ``end`` and ``h`` has a leading
-    axis B: ``dense`` (B, E, n, n) or (B, 0, n, n), ``MU`` (B, n + R, n),
+    axis B: ``dense`` (B, E, n, n) of ``M_e`` or (B, 0, n, n), ``MU`` (B, n + R, n),
     ``V`` (B, E, R, n), ``G`` (B, E, cg, n), ``Y0`` (B, c, n), ``nodes``
     (B, S + 1, c, n), ``mids`` (B, S, c, n).
     """
@@ -90,7 +90,7 @@ def _deriv_small(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: np.ndarray
                     acc += z[k, r] * MU[n + r, i]
             else:
                 for j in range(n):
-                    acc += Y[k, j] * dense[e, j, i]
+                    acc += Y[k, j] * dense[e, i, j]
             out[k, i] = acc
 
 
@@ -356,7 +356,7 @@ def rk4_linear_batch_numpy(dense: np.ndarray, MU: np.ndarray, V: np.ndarray, G: 
             if UT.shape[1]:
                 out += np.matmul(np.matmul(Y, VT[:, e]), UT)
         else:
-            out = np.matmul(Y, dense[:, e])
+            out = np.matmul(Y, dense[:, e].transpose(0, 2, 1))
         out[:, :cg] += G[:, e]
         return out
 
