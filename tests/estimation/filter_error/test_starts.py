@@ -1,4 +1,4 @@
-"""The filter error method from several guesses of F (:mod:`lftid.estimation.filter_error.starts`)."""
+"""The filter error method from several guesses of F (`lftid.estimation.filter_error.starts`)."""
 
 from __future__ import annotations
 
