@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import resource
-import subprocess
-import sys
 import threading
 
 import numpy as np
@@ -79,13 +76,16 @@ def _enter_and_report() -> bool:
         return heap.retaining()
 
 
-def test_the_environment_variable_turns_it_off():
-    code = ("from lftid.numerics import heap\n"
-            "with heap.retained_heap():\n"
-            "    print(heap.retaining())\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env={**os.environ, "LFTID_RETAIN_HEAP": "0"})
-    assert out.stdout.strip() == "False"
+def test_the_environment_variable_turns_it_off(monkeypatch):
+    """Read when the module loads (``heap._libc``): with ``LFTID_RETAIN_HEAP=0`` there is
+    no libc to set, and the context then does nothing."""
+    monkeypatch.setenv("LFTID_RETAIN_HEAP", "0")
+    assert heap._libc() is None
+    monkeypatch.setattr(heap, "_LIBC", heap._libc())
+    with heap.retained_heap():
+        assert not heap.retaining()
+    monkeypatch.setenv("LFTID_RETAIN_HEAP", "1")
+    assert (heap._libc() is not None) == GLIBC
 
 
 def test_an_exception_inside_still_restores():
