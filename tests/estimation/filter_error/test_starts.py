@@ -110,3 +110,17 @@ def test_a_second_start_finds_the_minimum_a_gust_record_hides_from_the_first():
     assert abs(three.params["Mq"] - SHORT_PERIOD_TRUE["Mq"]) < 0.2 < abs(
         one.params["Mq"] - SHORT_PERIOD_TRUE["Mq"])
     assert any("local minimum" in w and "F[q,0] x 10" in w for w in three.warnings)
+
+
+def test_noise_starts_with_the_extended_filter_starts_each_run_from_its_guess():
+    """Each start is a whole run, the extended filter's included: the estimate returned is
+    the extended one of the best start, with the measurement-noise variances it adds."""
+    rec = cubic_damper_record(noise=0.002, seed=1, n_samples=81)
+    kw = dict(x0={"pos": 0.5}, noise="process", gain="extended")
+    best = estimate(cubic_damper(), rec, dict(CUBIC_DAMPER_GUESS),
+                    process_noise={"vel": 0.01}, noise_starts=2, **kw)
+    second = estimate(cubic_damper(), rec, dict(CUBIC_DAMPER_GUESS),
+                      process_noise={"vel": 0.1}, **kw)
+    assert best.options["gain"] == "extended" and "R[pos]" in best.labels
+    assert best.options["noise_starts"][1]["cost"] == pytest.approx(second.cost, rel=1e-12)
+    assert best.cost <= second.cost + 1e-12
