@@ -279,8 +279,15 @@ def integrate_fixed(model: Model, w: np.ndarray, x0: np.ndarray, grid: Grid,
         ok = failed < 0
         msg = "integration finished"
         if ok:
-            f_start = f(tt[ev.start], x_nodes[:-1], uu[ev.start])
-            f_end = f(tt[ev.end], x_nodes[1:], uu[ev.end])
+            if np.array_equal(ev.end[:-1], ev.start[1:]):
+                # a step ends where the next starts (the input continuous at the nodes):
+                # one evaluation per node serves both
+                at = np.append(ev.start, ev.end[-1])
+                f_nodes = f(tt[at], x_nodes, uu[at])
+                f_start, f_end = f_nodes[:-1], f_nodes[1:]
+            else:
+                f_start = f(tt[ev.start], x_nodes[:-1], uu[ev.start])
+                f_end = f(tt[ev.end], x_nodes[1:], uu[ev.end])
             x_mids = hermite_midpoints(x_nodes, f_start, f_end, h)
         else:
             msg = (f"the state became non-finite at t = {grid.nodes[failed + 1]:.6g} s "
