@@ -15,9 +15,13 @@ SIZE = 8 * 1024 * 1024  # bytes: over glibc's default mmap threshold, under ours
 
 
 def _faults_of_a_second_allocation() -> int:
-    """Minor page faults of touching an 8 MiB array allocated after one just freed."""
-    a = np.ones(SIZE // 8)
-    del a
+    """Minor page faults of touching an 8 MiB array allocated after one just freed.
+
+    Two are allocated and freed first: the first free after a retained heap
+    hands its excess back to the system (glibc's trim), the second settles."""
+    for _ in range(2):
+        a = np.ones(SIZE // 8)
+        del a
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     b = np.ones(SIZE // 8)
     after = resource.getrusage(resource.RUSAGE_SELF).ru_minflt

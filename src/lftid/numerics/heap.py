@@ -10,13 +10,16 @@ samples (8 000 RK4 steps, 11 columns) that was a quarter of a step: 109 ms
 against 82 ms with the thresholds below (``benchmarks/bench_step.py``).
 
 :func:`retained_heap` raises both thresholds for the duration of a call
-(:data:`MMAP_THRESHOLD`, :data:`TRIM_THRESHOLD`) and, when the outermost
-such call ends, returns the freed memory to the system (``malloc_trim``)
-and leaves the thresholds where glibc's own dynamic adjustment ends up
-after large blocks have been freed (:data:`AFTER`: the mmap threshold at its
+(:data:`MMAP_THRESHOLD`, :data:`TRIM_THRESHOLD`). When the outermost such
+call ends it leaves them where glibc's own dynamic adjustment ends up after
+large blocks have been freed (:data:`AFTER`: the mmap threshold at its
 ceiling, trimming at twice that). Setting a threshold turns that adjustment
 off for the rest of the process, so it is set to its ceiling rather than
-to the start values, which would map every block over 128 KiB afresh.
+to the start values, which would map every block over 128 KiB afresh. Free
+memory above 64 MiB at the top of the heap then goes back to the system at
+the next ``free``, as glibc does; nothing forces it back at once
+(``malloc_trim`` would, and the next estimation would fault it in again: a
+map of 75 UAV estimations took 2.21 s with it and 1.88 s without).
 Elsewhere than on glibc (macOS, Windows, musl) it does nothing;
 ``LFTID_RETAIN_HEAP=0`` turns it off.
 """
@@ -58,7 +61,7 @@ def _libc() -> ctypes.CDLL | None:
         libc = ctypes.CDLL(name or "libc.so.6")
     except OSError:
         return None
-    return libc if hasattr(libc, "mallopt") and hasattr(libc, "malloc_trim") else None
+    return libc if hasattr(libc, "mallopt") else None
 
 
 _LIBC = _libc()
@@ -89,4 +92,3 @@ def retained_heap() -> Iterator[None]:
             if _depth == 0:
                 _LIBC.mallopt(_M_MMAP_THRESHOLD, AFTER[0])
                 _LIBC.mallopt(_M_TRIM_THRESHOLD, AFTER[1])
-                _LIBC.malloc_trim(0)
