@@ -197,16 +197,21 @@ def _floor_chain():
     return chain
 
 
+def _kernel_product():
+    """The propagation's compiled product, :func:`lftid.numerics.linear_rk4._rows_product`."""
+    from lftid.numerics import linear_rk4
+    from lftid.numerics.rk4 import kernels
+
+    kernels()  # compiles the kernel's helpers, _rows_product among them
+    return linear_rk4._rows_product
+
+
 def _rows_chain():
     """The same chain with the kernel's own product (columns as rows, ``Y^T`` (c, n)):
     lftid's register-blocked loop, faster than BLAS at these sizes."""
     import numba
 
-    from lftid.numerics import linear_rk4
-    from lftid.numerics.rk4 import kernels
-
-    kernels()  # compiles the kernel's helpers, _rows_product among them
-    product = linear_rk4._rows_product
+    product = _kernel_product()
 
     @numba.njit(nogil=True)
     def chain(M: np.ndarray, Yt: np.ndarray, reps: int) -> None:
@@ -304,11 +309,7 @@ def bench_products() -> None:
     """The propagation's product against BLAS's, one (c, n + R) @ (n + R, n) product."""
     import numba
 
-    from lftid.numerics import linear_rk4
-    from lftid.numerics.rk4 import kernels
-
-    kernels()
-    rows_product = linear_rk4._rows_product
+    rows_product = _kernel_product()
 
     @numba.njit(nogil=True)
     def by_blas(X: np.ndarray, MU: np.ndarray, A: np.ndarray, out: np.ndarray, reps: int):

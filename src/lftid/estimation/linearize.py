@@ -29,7 +29,7 @@ import numpy as np
 
 from ..models.base import Model, ModelEvaluation
 from ..models.lft import JacobianParts, LFTModel
-from ..models.thin_products import times_transposed
+from ..models.thin_products import left_times, times_transposed
 from .procedures import QL2, Procedure, Term
 
 __all__ = ["Evaluator", "LinearModel", "LowRankJacobian", "Trajectory", "linearize"]
@@ -302,12 +302,12 @@ def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: n
             const += a * e.A
             lefts.append(a * e.B2)
             rights.append(qx)
-            Hx = _accumulate(Hx, a, e.C1 + _left_product(e.D12, qx))
+            Hx = _accumulate(Hx, a, e.C1 + left_times(e.D12, qx))
             e2 = e if term.parameter_state_at is None else \
                 ev.parts(term.parameter_state_at, term.at, increment, values=False)
             qw = e2.qz[:, :, n:]
             _add_transposed(MwT, a, e2.Mth, e2.B2, qw)
-            Hw = _accumulate(Hw, a, _pad_theta(e2.Hth, nw) + _left_product(e2.D12, qw))
+            Hw = _accumulate(Hw, a, _pad_theta(e2.Hth, nw) + left_times(e2.D12, qw))
         else:
             w = ref.w if term.at == 0.0 else ref.w + term.at * increment.w
             xa = x if term.at == 0.0 else x + term.at * increment.x
@@ -319,10 +319,10 @@ def _linearize_lft(model: LFTModel, terms: tuple[Term, ...], t: np.ndarray, u: n
             lefts += [c * dp.dB2, c * dp.B2]
             rights += [qx, dqx]
             _add_transposed(MwT, c, dp.dMth, dp.dB2, qw, dp.B2, dqw)
-            Hx = _accumulate(Hx, c, dp.dC1 + _left_product(dp.dD12, qx)
-                             + _left_product(dp.D12, dqx))
-            Hw = _accumulate(Hw, c, _pad_theta(dp.dHth, nw) + _left_product(dp.dD12, qw)
-                             + _left_product(dp.D12, dqw))
+            Hx = _accumulate(Hx, c, dp.dC1 + left_times(dp.dD12, qx)
+                             + left_times(dp.D12, dqx))
+            Hw = _accumulate(Hw, c, _pad_theta(dp.dHth, nw) + left_times(dp.dD12, qw)
+                             + left_times(dp.D12, dqw))
     if Hx is None:  # no derivative term
         Hx, Hw = np.zeros((E, model.n_outputs, n)), np.zeros((E, model.n_outputs, nw))
     left = np.concatenate(lefts, axis=1) if lefts else np.zeros((n, 0))
@@ -351,17 +351,6 @@ def _accumulate(acc: np.ndarray | None, a: float, part: np.ndarray) -> np.ndarra
         return part
     acc += part
     return acc
-
-
-def _left_product(K: np.ndarray, Z: np.ndarray) -> np.ndarray:
-    """``K @ Z[e]`` for every point: ``K`` (r, k), ``Z`` (E, k, m) to (E, r, m).
-
-    One BLAS product over all points (a broadcast ``matmul`` makes one call
-    per point); for one loop signal (``k = 1``) a broadcast product.
-    """
-    if K.shape[1] == 1:  # 1.5-2.5x faster than tensordot there (measured), the same values
-        return Z[:, 0, None, :] * K[:, 0, None]
-    return np.tensordot(Z, K, axes=(1, 1)).transpose(0, 2, 1)
 
 
 def _add_transposed(MwT: np.ndarray, a: float, Mth: np.ndarray, *pairs: np.ndarray) -> None:

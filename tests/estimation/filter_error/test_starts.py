@@ -124,3 +124,18 @@ def test_noise_starts_with_the_extended_filter_starts_each_run_from_its_guess():
     assert best.options["gain"] == "extended" and "R[pos]" in best.labels
     assert best.options["noise_starts"][1]["cost"] == pytest.approx(second.cost, rel=1e-12)
     assert best.cost <= second.cost + 1e-12
+
+
+def test_noise_starts_on_a_state_space_model_returns_its_best_start():
+    """The same on the short-period ``StateSpaceModel`` (the cubic damper is an LFT)."""
+    rec = short_period_records(1, process_noise=0.01, n_samples=251, duration=5.0, seed=3)[0]
+    guess = {k: 1.05 * v for k, v in SHORT_PERIOD_TRUE.items()}
+    kw = dict(x0=SHORT_PERIOD_X0, noise="process")
+    alone = [estimate(short_period(), rec, dict(guess), process_noise={"alpha": F}, **kw)
+             for F in (0.005, 0.05)]
+    best = estimate(short_period(), rec, dict(guess), process_noise={"alpha": 0.005},
+                    noise_starts=2, **kw)
+    k = int(np.argmin([a.cost for a in alone]))
+    assert best.params == pytest.approx(alone[k].params, rel=1e-12)
+    assert [s["start"] for s in best.options["noise_starts"]] == ["the guess",
+                                                                  "F[alpha] x 10"]
